@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(mocap VERSION 0.1.0 LANGUAGES C CXX)
+
+# One build for every process of the system. Each module is a library target with thin
+# executables; every executable lands in build/bin.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Real recordings the tests read; a checkout without them skips those tests with a message.
+set(MOCAP_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Directory of real test recordings")
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter)
+option(MOCAP_WERROR "Treat warnings as errors" ON)
+if(MOCAP_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+
+enable_testing()
+include(GoogleTest)
+include(cmake/mocap.cmake)
+
+add_subdirectory(proto)
+add_subdirectory(services/base)
+add_subdirectory(services/runtime)
+add_subdirectory(services/model)
+add_subdirectory(services/formats)
+add_subdirectory(services/sim)
+add_subdirectory(services/recorder)
+add_subdirectory(camera_agent)
+add_subdirectory(reconstructor)
+add_subdirectory(calibrator)
+add_subdirectory(skeleton_tracker)
+add_subdirectory(gateway)
+add_subdirectory(tests)

@@ -1,0 +1,114 @@
+#include "tests/util/child_process.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "tests/util/test_paths.h"
+
+namespace mocap::testing {
+namespace fs = std::filesystem;
+
+namespace {
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+std::atomic<int> counter{0};
+}  // namespace
+
+ChildProcess::ChildProcess(const fs::path& program, const std::vector<std::string>& args) {
+  const fs::path dir = ScratchDir() / ("child" + std::to_string(counter++));
+  fs::create_directories(dir);
+  out_ = dir / "stdout";
+  err_ = dir / "stderr";
+  std::vector<std::string> argv_storage{program.string()};
+  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_ = ::fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    const int out = ::open(out_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = ::open(err_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY);
+    ::dup2(in, 0);
+    ::dup2(out, 1);
+    ::dup2(err, 2);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+}
+
+ChildProcess::~ChildProcess() {
+  if (Running()) {
+    ::kill(pid_, SIGKILL);
+    Wait(std::chrono::seconds(5));
+  }
+}
+
+bool ChildProcess::Running() {
+  if (status_) return false;
+  int status = 0;
+  const int r = ::waitpid(pid_, &status, WNOHANG);
+  if (r == pid_) {
+    status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return false;
+  }
+  return r == 0;
+}
+
+void ChildProcess::Signal(int signal) {
+  if (Running()) ::kill(pid_, signal);
+}
+
+std::optional<int> ChildProcess::Wait(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (Running()) {
+    if (std::chrono::steady_clock::now() > deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return status_;
+}
+
+std::string ChildProcess::Stdout() const { return ReadFile(out_); }
+std::string ChildProcess::Stderr() const { return ReadFile(err_); }
+
+bool ChildProcess::WaitForOutput(const std::string& needle,
+                                 std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if ((Stdout() + Stderr()).find(needle) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+RunResult Run(const fs::path& program, const std::vector<std::string>& args,
+              std::chrono::milliseconds timeout) {
+  ChildProcess child(program, args);
+  RunResult result;
+  const auto status = child.Wait(timeout);
+  if (!status) {
+    child.Signal(SIGKILL);
+    child.Wait(std::chrono::seconds(5));
+    result.exit_code = -1;
+  } else {
+    result.exit_code = *status;
+  }
+  result.out = child.Stdout();
+  result.err = child.Stderr();
+  return result;
+}
+
+}  // namespace mocap::testing

@@ -51,22 +51,23 @@ TEST_P(ModelSkeletonErrors, NameTheOffendingPart) {
 INSTANTIATE_TEST_SUITE_P(
     All, ModelSkeletonErrors,
     ::testing::Values(
-        BadModel{"no bones", [](v1::SkeletonModel* m) { m->clear_bones(); }, "no bones"},
-        BadModel{"duplicate bone", [](v1::SkeletonModel* m) { m->mutable_bones(2)->set_name("Upper"); },
+        BadModel{"NoBones", [](v1::SkeletonModel* m) { m->clear_bones(); }, "no bones"},
+        BadModel{"DuplicateBone", [](v1::SkeletonModel* m) { m->mutable_bones(2)->set_name("Upper"); },
                  "duplicate bone name"},
-        BadModel{"unknown parent",
+        BadModel{"UnknownParent",
                  [](v1::SkeletonModel* m) { m->mutable_bones(2)->set_parent("Forearm"); },
                  "parent 'Forearm'"},
-        BadModel{"hinge without axis", [](v1::SkeletonModel* m) { m->mutable_bones(2)->clear_axes(); },
+        BadModel{"HingeWithoutAxis", [](v1::SkeletonModel* m) { m->mutable_bones(2)->clear_axes(); },
                  "needs 1 axes"},
-        BadModel{"marker on unknown bone",
+        BadModel{"MarkerOnUnknownBone",
                  [](v1::SkeletonModel* m) { m->mutable_markers(0)->set_bone("Tail"); },
                  "unknown bone 'Tail'"},
-        BadModel{"NaN offset",
+        BadModel{"NanOffset",
                  [](v1::SkeletonModel* m) { m->mutable_markers(1)->mutable_offset()->set_y(NAN); },
                  "marker 1 'wrist': offset is not finite"},
-        BadModel{"second root", [](v1::SkeletonModel* m) { m->mutable_bones(1)->clear_parent(); },
-                 "only bones[0] may be the root"}));
+        BadModel{"SecondRoot", [](v1::SkeletonModel* m) { m->mutable_bones(1)->clear_parent(); },
+                 "only bones[0] may be the root"}),
+    [](const ::testing::TestParamInfo<BadModel>& info) { return std::string(info.param.what); });
 
 }  // namespace
 }  // namespace mocap::model

@@ -1,0 +1,30 @@
+// What the tracker precomputes for one skeleton when it loads ("it loads the skeleton and
+// optimizes the internal representation", paper 3.2): the marker distance tables, every bone's
+// chain of ancestors, and the local index of every marker on its bone. Immutable while tracking.
+#pragma once
+
+#include <vector>
+
+#include "services/base/status.h"
+#include "services/model/marker_distance_tables.h"
+#include "services/model/skeleton.h"
+#include "skeleton_tracker/tracker_options.h"
+
+namespace mocap::tracker {
+
+struct ActorModel {
+  model::Skeleton skeleton;
+  model::MarkerDistanceTables tables;
+  // Per bone: the bones from the root down to it (inclusive).
+  std::vector<std::vector<int>> chain;
+  // Per model marker: its index within its bone's markers.
+  std::vector<int> marker_local;
+  // Largest number of parameters along any chain (sizes the Jacobian blocks).
+  int max_chain_parameters = 0;
+
+  // Checks that `skeleton` can be tracked (a root, at most kMaxBoneMarkers markers per bone that
+  // take part in cliques, at least one marker) and builds the tables. Errors name the skeleton.
+  static Result<ActorModel> Build(model::Skeleton skeleton, const TrackerOptions& options);
+};
+
+}  // namespace mocap::tracker

@@ -1,0 +1,98 @@
+// Options of the skeleton tracker, with the defaults it is tested with, and the hypothesis type
+// that the stages pass along (a rigid clique of one bone matched to observed points).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <string>
+
+#include "services/base/status.h"
+#include "services/model/marker_distance_tables.h"
+
+namespace mocap::tracker {
+
+// Markers per bone the clique search handles; extra markers on a bone still get labelled by the
+// posture fit, they just take no part in the bone's clique.
+inline constexpr int kMaxBoneMarkers = 16;
+
+struct TrackerOptions {
+  // Standard deviation of an observed distance between two markers of one bone, metres: marker
+  // noise plus soft-tissue motion. Sets the correlation scores (paper 5.3) and the clique edges.
+  double sigma_m = 0.004;
+  // Two distances are equal when they differ by less than epsilon_sigmas * sigma_m (the paper's
+  // epsilon in |d_i - d_j| < epsilon).
+  double epsilon_sigmas = 3.0;
+  // t of the accumulated-score threshold T_n = t (n - 1), in [0.5, 1].
+  double accumulated_score_t = 0.5;
+  // n of T_n is the bone's marker count capped at this, so that a bone with some markers
+  // occluded still passes the elimination.
+  int threshold_markers = 3;
+  // Largest model alignment error (RMS after rigid alignment) of a hypothesis, metres.
+  double max_alignment_rms_m = 0.012;
+  // Radius around a predicted marker searched for it, metres; grows by gate_growth_m for every
+  // frame the bone went unseen, up to max_gate_m.
+  double gate_m = 0.05;
+  double gate_growth_m = 0.01;
+  double max_gate_m = 0.5;
+  // Hypotheses kept per bone while tracking, and while searching the whole volume.
+  int max_hypotheses = 6;
+  int max_hypotheses_initialising = 12;
+  // A full-pose hypothesis turned further than this from the predicted bone is pruned, radians.
+  double prune_rotation_rad = 0.9;
+  // Tolerance added to the distance-range tables (calibration error, skin motion), metres.
+  double range_tolerance_m = 0.015;
+  // Largest gap between the joint centre as a parent hypothesis and as a child hypothesis place
+  // it, metres.
+  double joint_tolerance_m = 0.04;
+  // A hypothesis this far (RMS, metres) from the prediction re-poses its bone before the fit, and
+  // an occluded chain above it is filled in by inverse kinematics.
+  double stale_prediction_m = 0.012;
+  // After the fit, a model marker takes the nearest free point within this distance, metres.
+  double label_radius_m = 0.015;
+  // A label whose residual after the fit exceeds this is dropped, metres.
+  double reject_radius_m = 0.025;
+  // Double exponential smoothing weight of a new measurement (LaViola 2003), in (0, 1).
+  double smoothing_alpha = 0.7;
+  // Gauss-Newton / Levenberg-Marquardt iterations of the posture fit.
+  int fit_iterations = 6;
+  // Weight of the prior towards the predicted pose: a joint rotated one radian off its prediction
+  // costs as much as a marker this far off (metres per radian); the root translation likewise
+  // (metres per metre).
+  double prior_m_per_rad = 0.002;
+  double prior_translation = 0.01;
+  // Iterations of the selectively damped least squares inverse kinematics (Buss and Kim 2005).
+  int ik_iterations = 30;
+  // An actor is tracked in a frame with at least this many labelled markers and an alignment
+  // RMS no larger than max_tracking_rms_m.
+  int min_labelled_markers = 4;
+  double max_tracking_rms_m = 0.02;
+  // Frames with more points are refused with an error (bounds the work per frame).
+  int max_points = 4096;
+  // Coordinates beyond this magnitude (metres) are treated like NaN: not a marker.
+  double max_coordinate_m = 1000;
+  // Distance tables; their sigma_m is set from sigma_m above.
+  model::MarkerDistanceTableOptions tables;
+
+  // The first bad field, named, with its valid range.
+  Status Validate() const;
+};
+
+// A rigid clique of one bone matched to observed points: a vertex of the classification graph.
+struct Hypothesis {
+  int bone = -1;
+  // Markers matched.
+  int count = 0;
+  // Per marker of the bone (BoneDef::markers order): the index of the frame point, -1 if none.
+  std::array<int, kMaxBoneMarkers> point;
+  // world_from_bone from the rigid alignment; meaningful when full_pose.
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  bool full_pose = false;
+  // Model alignment error and RMS distance to the predicted markers (0 without a prediction).
+  double alignment_rms_m = 0;
+  double prediction_rms_m = 0;
+  double score = 0;
+  // Removed by pruning or by a conflict with another actor.
+  bool excluded = false;
+};
+
+}  // namespace mocap::tracker

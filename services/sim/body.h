@@ -125,6 +125,8 @@ struct ActorBody {
   std::vector<SoftTissue> soft_tissue;
   // True for a person (motions apply); false for a prop.
   bool humanoid = true;
+  // Height of the root (Hips) above the floor when standing in the rest pose, metres.
+  double standing_root_height_m = 0;
 };
 using HumanoidBody = ActorBody;
 

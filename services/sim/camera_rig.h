@@ -82,6 +82,11 @@ class CameraModel {
   bool Project(const Eigen::Vector3d& world, Eigen::Vector2d* pixel) const {
     return ProjectCamera(ToCamera(world), pixel);
   }
+  // Projects a world point that the camera really images: in front, within the lens's field
+  // (a polynomial distortion folds points far outside the field back into the image; those are
+  // refused), and inside the image with `margin_px` to spare.
+  bool ProjectVisible(const Eigen::Vector3d& world, Eigen::Vector2d* pixel,
+                      double margin_px = 0) const;
   // Inside the image with `margin_px` to spare (pixel centres run 0..width-1).
   bool InImage(const Eigen::Vector2d& pixel, double margin_px = 0) const {
     return pixel.x() >= -0.5 + margin_px && pixel.y() >= -0.5 + margin_px &&

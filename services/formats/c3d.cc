@@ -70,6 +70,12 @@ const C3dParameter* C3dFile::FindParameter(std::string_view group, std::string_v
   return g ? g->Find(parameter) : nullptr;
 }
 
+namespace {
+// The double nearest the float32 nearest `value`. Out of line on purpose: GCC 12's SLP
+// vectoriser at -O2 drops the double → float → double round trip of three inlined coordinates.
+[[gnu::noinline]] double RoundToFloat(double value) { return static_cast<float>(value); }
+}  // namespace
+
 C3dFile MakeMarkerC3d(const std::vector<std::string>& labels, double rate_hz,
                       const std::vector<std::vector<std::optional<Eigen::Vector3d>>>& frames,
                       const MarkerC3dOptions& options) {
@@ -97,20 +103,24 @@ C3dFile MakeMarkerC3d(const std::vector<std::string>& labels, double rate_hz,
 
   // Each coordinate is held exactly as the file will store it, so reading the file back gives
   // the same numbers.
-  auto stored = [&](double metres) {
+  const C3dStorage storage = file.storage;
+  const double quantum = file.point_scale;
+  auto stored = [storage, quantum, units_per_metre](double metres) -> double {
     const double units = metres * units_per_metre;
-    if (file.storage == C3dStorage::kFloat) return static_cast<double>(static_cast<float>(units));
-    return std::round(units / file.point_scale) * file.point_scale;
+    if (storage == C3dStorage::kFloat) return RoundToFloat(units);
+    return std::round(units / quantum) * quantum;
   };
   file.points.resize(static_cast<size_t>(file.frame_count) * file.point_count);
   for (int f = 0; f < file.frame_count; ++f) {
     for (int m = 0; m < file.point_count; ++m) {
       C3dPoint& p = file.Point(f, m);
-      const auto& sample = static_cast<size_t>(m) < frames[f].size() ? frames[f][m] : std::nullopt;
+      if (static_cast<size_t>(m) >= frames[f].size()) continue;
+      const std::optional<Eigen::Vector3d>& sample = frames[f][m];
       if (!sample || !sample->allFinite()) continue;  // stays invalid at the origin
-      p.x = stored(sample->x());
-      p.y = stored(sample->y());
-      p.z = stored(sample->z());
+      const Eigen::Vector3d position = *sample;
+      p.x = stored(position.x());
+      p.y = stored(position.y());
+      p.z = stored(position.z());
       p.residual = static_cast<float>(residual_byte * file.point_scale);
       p.valid = true;
     }

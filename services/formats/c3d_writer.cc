@@ -168,7 +168,9 @@ void WriteData(const C3dFile& file, const C3dCodec& codec, C3dStorage storage, d
       const C3dPoint& p = file.Point(f, i);
       const int residual_byte =
           std::clamp(static_cast<int>(std::lround(std::max(0.0f, p.residual) / scale)), 0, 255);
-      const int residual_word = p.valid ? ((p.camera_mask & 0x7f) << 8) | residual_byte : -1;
+      // An int16 word holds 7 camera bits (the 8th is the sign); a float word holds all 8.
+      const int mask = storage == C3dStorage::kInteger ? p.camera_mask & 0x7f : p.camera_mask;
+      const int residual_word = p.valid ? (mask << 8) | residual_byte : -1;
       if (storage == C3dStorage::kInteger) {
         codec.PutI16(out, ToInt16(p.x / scale));
         codec.PutI16(out + 2, ToInt16(p.y / scale));

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <vector>
 
@@ -56,6 +58,8 @@ fs::path ScratchDir() {
     if (c == '/') c = '_';
   fs::path dir = fs::temp_directory_path() /
                  ("mocap-test-" + std::to_string(::getpid()) + "-" + name);
+  for (const auto& known : Registry().dirs)
+    if (known == dir) return dir;  // the same test asks again: keep what it wrote
   fs::remove_all(dir);
   fs::create_directories(dir);
   Registry().dirs.push_back(dir);

@@ -17,7 +17,8 @@ std::filesystem::path RealData(const std::string& relative);
 // An executable in build/bin (MOCAP_BIN_DIR).
 std::filesystem::path Binary(const std::string& name);
 
-// A fresh empty directory, unique to the calling test, removed at the end of the test process.
+// The calling test's scratch directory: empty at its first call in a test, the same directory at
+// later calls in that test, removed when the test process exits (unless MOCAP_KEEP_SCRATCH is set).
 std::filesystem::path ScratchDir();
 
 }  // namespace mocap::testing

@@ -5,6 +5,8 @@ add_library(mocap_formats STATIC
   c3d_parameters.cc
   c3d_reader.cc
   c3d_writer.cc
+  trc.cc
+  bvh.cc
 )
 target_link_libraries(mocap_formats PUBLIC mocap_base Eigen3::Eigen)
 

@@ -1,8 +1,14 @@
 // The C3D reader: header, parameter section, then the data section, each bounded by the bytes
 // that are really there. Every decision that departs from the file's own claims leaves a warning.
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
-#include <fstream>
+#include <cstring>
 #include <limits>
 
 #include "services/formats/c3d.h"
@@ -367,17 +373,27 @@ Result<C3dFile> ParseC3d(std::span<const uint8_t> bytes, const C3dReadOptions& o
 }
 
 Result<C3dFile> ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path.string() + ": cannot open");
-  std::error_code error;
-  const auto size = std::filesystem::file_size(path, error);
-  if (error) return NotFound(path.string() + ": " + error.message());
-  std::vector<uint8_t> bytes(size);
-  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
-  if (static_cast<uintmax_t>(in.gcount()) != size) return DataLoss(path.string() + ": read error");
   C3dReadOptions named = options;
   named.source_name = path.string();
-  return ParseC3d(bytes, named);
+  // The file is mapped, not copied: a fresh buffer costs more in page faults than the parse.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return NotFound(path.string() + ": cannot open: " + std::strerror(errno));
+  struct stat info {};
+  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
+    ::close(fd);
+    return NotFound(path.string() + ": not a regular file");
+  }
+  const size_t size = static_cast<size_t>(info.st_size);
+  if (size == 0) {
+    ::close(fd);
+    return ParseC3d({}, named);
+  }
+  void* mapped = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
+  ::close(fd);
+  if (mapped == MAP_FAILED) return DataLoss(path.string() + ": cannot map: " + std::strerror(errno));
+  Result<C3dFile> file = ParseC3d(std::span<const uint8_t>(static_cast<const uint8_t*>(mapped), size), named);
+  ::munmap(mapped, size);
+  return file;
 }
 
 }  // namespace mocap::formats

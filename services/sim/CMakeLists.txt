@@ -26,5 +26,14 @@ add_library(mocap_sim STATIC
   motion.cc
   camera_rig.cc
   occlusion.cc
-  scenario.cc)
-target_link_libraries(mocap_sim PUBLIC mocap_model mocap_proto mocap_base Eigen3::Eigen)
+  scenario.cc
+  blobs.cc
+  blob_file.cc
+  ir_image.cc
+  marker_frames.cc
+  scenario_writer.cc)
+target_link_libraries(mocap_sim PUBLIC mocap_model mocap_formats mocap_proto mocap_base Eigen3::Eigen)
+
+# The bus is only needed by the executable's --live mode; the library knows no bus.
+add_executable(mocap-sim tools/mocap_sim_main.cc)
+target_link_libraries(mocap-sim PRIVATE mocap_sim mocap_runtime CLI11::CLI11)

@@ -90,10 +90,6 @@ class BlobRenderer {
   Status status_;
   std::vector<CameraModel> cameras_;
   BlobSummary summary_;
-  // Scratch reused across frames so that rendering allocates nothing once warm.
-  std::vector<Eigen::Vector3d> capsule_a_, capsule_b_;
-  std::vector<double> capsule_r_;
-  std::vector<int> capsule_actor_;
 };
 
 // Whether the segment from `eye` to `point` passes through any capsule (world segments a–b,

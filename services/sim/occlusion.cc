@@ -81,6 +81,38 @@ bool WorldCapsules::Blocks(const Vector3d& eye, const Vector3d& point, double sk
   return false;
 }
 
+void WorldCapsules::SetEye(const Vector3d& eye) {
+  eye_ = eye;
+  const size_t n = a_.size();
+  eye_direction_.resize(n);
+  eye_near_.resize(n);
+  eye_cos_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Vector3d centre = (a_[i] + b_[i]) / 2;
+    const double radius = (b_[i] - a_[i]).norm() / 2 + r_[i];
+    const Vector3d to = centre - eye;
+    const double d = to.norm();
+    eye_direction_[i] = d > 0 ? Vector3d(to / d) : Vector3d::UnitZ();
+    eye_near_[i] = d - radius;
+    // Inside the sphere: every direction may hit (cosine -1 accepts all).
+    eye_cos_[i] = d > radius ? std::sqrt(1 - (radius / d) * (radius / d)) : -1.0;
+  }
+}
+
+bool WorldCapsules::BlocksFromEye(const Vector3d& point, double skin_m) const {
+  const Vector3d d = point - eye_;
+  const double length = d.norm();
+  if (length <= skin_m) return false;
+  const Vector3d u = d / length;
+  const Vector3d end = point - u * skin_m;
+  const double reach = length - skin_m;
+  for (size_t i = 0; i < a_.size(); ++i) {
+    if (eye_near_[i] > reach || u.dot(eye_direction_[i]) < eye_cos_[i]) continue;
+    if (SegmentSegmentDistanceSquared(eye_, end, a_[i], b_[i]) < r_[i] * r_[i]) return true;
+  }
+  return false;
+}
+
 bool SegmentHitsCapsules(const Vector3d& eye, const Vector3d& point, std::span<const Vector3d> a,
                          std::span<const Vector3d> b, std::span<const double> r, double skin_m) {
   const Vector3d d = point - eye;

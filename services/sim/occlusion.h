@@ -21,6 +21,12 @@ class WorldCapsules {
   // the segment (the marker's own ball and base sit there).
   bool Blocks(const Eigen::Vector3d& eye, const Eigen::Vector3d& point, double skin_m) const;
 
+  // The same test for many points seen from one eye: SetEye once (after the last Add), then
+  // BlocksFromEye per point. Capsules off the sight line's cone are rejected with a dot
+  // product, which makes this several times faster than Blocks.
+  void SetEye(const Eigen::Vector3d& eye);
+  bool BlocksFromEye(const Eigen::Vector3d& point, double skin_m) const;
+
   std::span<const Eigen::Vector3d> a() const { return a_; }
   std::span<const Eigen::Vector3d> b() const { return b_; }
   std::span<const double> r() const { return r_; }
@@ -35,6 +41,11 @@ class WorldCapsules {
     int first, last;
   };
   std::vector<Group> groups_;
+  // Per capsule as seen from the eye: unit direction to its bounding sphere, the distance to
+  // the sphere's near side, and the cosine of the cone that contains the sphere.
+  Eigen::Vector3d eye_ = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> eye_direction_;
+  std::vector<double> eye_near_, eye_cos_;
 };
 
 // Squared distance between segments p0-p1 and q0-q1 (Ericson, Real-Time Collision Detection,

@@ -270,20 +270,22 @@ Result<Scenario> MakeScenario(const ScenarioOptions& options) {
       std::copy(markers.begin(), markers.end(), a.markers.begin() + static_cast<size_t>(f) * a.marker_count());
       flesh.Add(a.body, poses[k], static_cast<int>(k));
     }
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      flesh.SetEye(eyes[c]);
+      for (ActorTruth& a : sc.actors)
+        for (int m = 0; m < a.marker_count(); ++m) {
+          const size_t i = static_cast<size_t>(f) * a.marker_count() + m;
+          Eigen::Vector2d pixel;
+          if (!cameras[c].ProjectVisible(a.markers[i], &pixel, 1.0)) continue;
+          if (flesh.BlocksFromEye(a.markers[i], skin)) continue;
+          if (a.camera_count[i] < 255) ++a.camera_count[i];
+        }
+    }
     for (ActorTruth& a : sc.actors)
       for (int m = 0; m < a.marker_count(); ++m) {
         const size_t i = static_cast<size_t>(f) * a.marker_count() + m;
-        const Vector3d& x = a.markers[i];
-        int seen = 0;
-        for (size_t c = 0; c < cameras.size(); ++c) {
-          Eigen::Vector2d pixel;
-          if (!cameras[c].ProjectVisible(x, &pixel, 1.0)) continue;
-          if (flesh.Blocks(eyes[c], x, skin)) continue;
-          ++seen;
-        }
-        a.camera_count[i] = static_cast<uint8_t>(std::min(seen, 255));
         ++samples;
-        if (o.camera_occlusion && seen < 2) {
+        if (o.camera_occlusion && a.camera_count[i] < 2) {
           a.observed[i] = 0;
           ++missing;
           ++camera_hidden;

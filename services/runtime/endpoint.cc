@@ -107,7 +107,8 @@ Result<std::string> ControlEndpointFor(std::string_view data_endpoint) {
 }
 
 Result<std::string> ResolveEndpoint(std::string_view service_or_endpoint, EndpointUse use) {
-  if (service_or_endpoint.find("://") != std::string_view::npos) {
+  // Service names are words and dots; anything with ':' or '/' is meant as an endpoint.
+  if (service_or_endpoint.find_first_of(":/") != std::string_view::npos) {
     if (Status s = ValidateEndpoint(service_or_endpoint, use); !s.ok()) return s;
     return std::string(service_or_endpoint);
   }

@@ -55,7 +55,7 @@ std::vector<ServiceEndpoints> DefaultEndpointTable(int cameras = 16);
 Result<std::string> ControlEndpointFor(std::string_view data_endpoint);
 
 // A service name from the table or an endpoint string: `tracker` becomes its data endpoint,
-// anything containing "://" is validated and returned as is.
+// anything containing ':' or '/' is validated as an endpoint and returned as is.
 Result<std::string> ResolveEndpoint(std::string_view service_or_endpoint, EndpointUse use);
 
 }  // namespace mocap::runtime

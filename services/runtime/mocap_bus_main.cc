@@ -356,7 +356,7 @@ int Latency(const std::string& pattern, const CommonFlags& flags) {
 int Control(const std::string& target, const std::string& command, const std::string& argument,
             int timeout_ms) {
   std::string endpoint = target;
-  if (target.find("://") == std::string::npos) {
+  if (target.find_first_of(":/") == std::string::npos) {
     auto entry = DefaultEndpoint(target);
     if (!entry.ok()) {
       std::cerr << "mocap-bus: " << entry.status().message() << "\n";

@@ -112,6 +112,10 @@ struct Service::Impl {
 
   std::unique_ptr<PublishSocket> publisher;
   std::unique_ptr<Subscriber> subscriber;
+  // The control socket lives in its own context (unless it is inproc, which must share the
+  // process context with its clients): terminating that context when the service is destroyed
+  // waits for the last reply, e.g. to a shutdown command, to leave before the process exits.
+  std::unique_ptr<zmq::context_t> control_context;
   std::unique_ptr<zmq::socket_t> control_socket;
   std::string control_bound;
   Publisher<mocap::v1::ServiceStatus> status_topic;
@@ -200,8 +204,13 @@ struct Service::Impl {
         if (!derived.ok()) return derived.status();
         control = derived.value();
       }
-      control_socket = std::make_unique<zmq::socket_t>(ProcessContext(), zmq::socket_type::rep);
-      const int linger = 0;
+      zmq::context_t* context = &ProcessContext();
+      if (!control.starts_with("inproc://")) {
+        control_context = std::make_unique<zmq::context_t>(1);
+        context = control_context.get();
+      }
+      control_socket = std::make_unique<zmq::socket_t>(*context, zmq::socket_type::rep);
+      const int linger = 500;  // ms a last reply may take to leave at exit
       zmq_setsockopt(control_socket->handle(), ZMQ_LINGER, &linger, sizeof linger);
       if (zmq_bind(control_socket->handle(), control.c_str()) != 0)
         return Unavailable("cannot bind control endpoint " + control + ": " +

@@ -1,0 +1,11 @@
+# Integration tests: real processes over a real bus. Each module keeps its entries in its own
+# marked block below.
+
+# ---- runtime (services/runtime) ----
+add_executable(mocap-runtime-testservice runtime_testservice.cc)
+target_link_libraries(mocap-runtime-testservice PRIVATE mocap_runtime CLI11::CLI11)
+mocap_add_test(NAME runtime_integration_test
+  SOURCES runtime_process_test.cc runtime_bus_tool_test.cc
+  LIBS mocap_runtime nlohmann_json::nlohmann_json)
+add_dependencies(runtime_integration_test mocap-runtime-testservice mocap-bus)
+# ---- end runtime ----

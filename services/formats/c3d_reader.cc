@@ -102,6 +102,8 @@ class FieldReader {
 struct FrameClaims {
   int64_t parameters = 0;  // the preferred claim
   int64_t header = 0;
+  bool header_saturated = false;   // a 16-bit header frame number at 65535 says nothing
+  std::optional<int64_t> trial_first;  // TRIAL:ACTUAL_START_FIELD (32-bit)
 };
 
 FrameClaims ClaimedFrames(const C3dHeader& h, const FieldReader& fields) {
@@ -117,11 +119,13 @@ FrameClaims ClaimedFrames(const C3dHeader& h, const FieldReader& fields) {
     if (s.size() >= 2 && e.size() >= 2) {
       const int64_t first = s[0] | (int64_t{s[1]} << 16), last = e[0] | (int64_t{e[1]} << 16);
       if (last >= first && last - first + 1 > frames && frames >= 65535) frames = last - first + 1;
+      claims.trial_first = first;
     }
   }
   if (auto f = fields.Number("POINT", "LONG_FRAMES"); f && *f > frames && *f < 4.0e9)
     frames = static_cast<int64_t>(*f);
   claims.parameters = frames;
+  claims.header_saturated = h.first_frame == 65535 || h.last_frame == 65535;
   return claims;
 }
 
@@ -271,7 +275,7 @@ Status ReadData(std::span<const uint8_t> bytes, size_t data_offset, const C3dHea
   const size_t available_bytes = bytes.size() > data_offset ? bytes.size() - data_offset : 0;
   auto fits = [&](int64_t n) { return static_cast<uint64_t>(n) * frame_bytes <= available_bytes; };
   int64_t frames = claims.parameters;
-  if (claims.header != frames && claims.header > 0 && claims.header < 65535) {
+  if (claims.header != frames && claims.header > 0 && !claims.header_saturated) {
     const std::string range = "header frames " + std::to_string(h.first_frame) + "-" +
                               std::to_string(h.last_frame) + " (" + std::to_string(claims.header) + ")";
     if (!fits(frames) && fits(claims.header)) {
@@ -367,6 +371,8 @@ Result<C3dFile> ParseC3d(std::span<const uint8_t> bytes, const C3dReadOptions& o
   const Result<size_t> data_offset = DataOffset(header, fields, parameter_offset, bytes.size(), source);
   if (!data_offset.ok()) return data_offset.status();
   const FrameClaims frames = ClaimedFrames(header, fields);
+  if (frames.header_saturated && frames.trial_first && *frames.trial_first <= std::numeric_limits<int>::max())
+    file.first_frame = static_cast<int>(*frames.trial_first);
   if (Status s = ReadData(bytes, data_offset.value(), header, codec, options, frames, &file); !s.ok())
     return s;
   return file;

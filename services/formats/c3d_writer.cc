@@ -123,9 +123,9 @@ std::vector<C3dGroup> OwnedGroups(const C3dFile& file, C3dStorage storage, doubl
 
   // 32-bit first and last frame numbers: needed past 65535 frames, kept current when present.
   C3dGroup* trial = copy.FindGroup("TRIAL");
-  if (file.frame_count > 65535 || (trial && trial->Find("ACTUAL_START_FIELD"))) {
+  const int64_t first = file.first_frame, last = int64_t{file.first_frame} + file.frame_count - 1;
+  if (file.frame_count > 65535 || last >= 65535 || (trial && trial->Find("ACTUAL_START_FIELD"))) {
     C3dGroup& t = copy.Group("TRIAL");
-    const int64_t first = file.first_frame, last = int64_t{file.first_frame} + file.frame_count - 1;
     auto split = [](int64_t v) {
       const uint32_t u = static_cast<uint32_t>(std::max<int64_t>(v, 0));
       return std::vector<int>{static_cast<int>(u & 0xffff), static_cast<int>(u >> 16)};

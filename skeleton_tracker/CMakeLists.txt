@@ -34,3 +34,15 @@ target_include_directories(mocap_tracker_cliquer PRIVATE ${CLIQUER_INCLUDE_DIR} 
 # The C shim may keep cliquer's own style.
 set_source_files_properties(cliquer_shim.c PROPERTIES COMPILE_OPTIONS "-Wno-pedantic;-Wno-sign-compare")
 target_link_libraries(mocap_tracker_cliquer PUBLIC mocap_tracker ${CLIQUER_LIBRARY})
+
+# Batch mode over files (C3D in; CSV, C3D out).
+add_library(mocap_tracker_batch STATIC tracker_batch.cc)
+target_link_libraries(mocap_tracker_batch PUBLIC mocap_tracker mocap_formats)
+
+# The bus form of a pose, and the live service shell.
+add_library(mocap_tracker_service STATIC pose_message.cc tracker_service.cc)
+target_link_libraries(mocap_tracker_service PUBLIC mocap_tracker mocap_runtime mocap_proto
+  PRIVATE CLI11::CLI11)
+
+add_executable(mocap-tracker tracker_main.cc)
+target_link_libraries(mocap-tracker PRIVATE mocap_tracker_batch mocap_tracker_service CLI11::CLI11)

@@ -91,7 +91,7 @@ bool RigidCliqueSearch::MakeHypothesis(const ActorModel& model, int bone, const 
   // Pruning against the predicted pose (paper 5.1 step 3): a limb turned too far is not it.
   if (prior && a.full_pose) {
     const Eigen::Quaterniond turn(prior->bone.linear().transpose() * a.transform.linear());
-    if (2 * std::acos(std::min(1.0, std::abs(turn.w()))) > options.prune_rotation_rad) return false;
+    if (2 * std::acos(std::min(1.0, std::abs(turn.w()))) > prior->max_rotation_rad) return false;
   }
   const double e = a.rms_m / options.sigma_m;
   const double g = prior ? h->prediction_rms_m / (0.5 * prior->gate_m) : 0;

@@ -31,6 +31,9 @@ struct BonePrior {
   Eigen::Isometry3d bone = Eigen::Isometry3d::Identity();
   // Search radius around each predicted marker, metres.
   double gate_m = 0.05;
+  // A full-pose hypothesis turned further than this from the predicted bone is pruned, radians
+  // (no pruning for a bone unseen lately: its predicted orientation is stale).
+  double max_rotation_rad = 0.9;
 };
 
 class RigidCliqueSearch {

@@ -146,6 +146,7 @@ void SkeletonTracker::Impl::Hypotheses(ActorState& a, int actor_index) {
     prior.markers = a.predicted_markers.data();
     prior.bone = a.predicted_bones[b];
     prior.gate_m = Gate(a, b);
+    prior.max_rotation_rad = a.unseen_frames[b] > 0 ? 2 * M_PI : options.prune_rotation_rad;
     search.Search(a.model, b, cloud, a.pool, a.initialising ? nullptr : &prior, options, max_h,
                   &a.graph.hypotheses(b));
     summary.hypotheses += static_cast<int>(a.graph.hypotheses(b).size());
@@ -348,6 +349,7 @@ void SkeletonTracker::Impl::FillIn(ActorState& a, int actor_index) {
       prior.markers = a.predicted_markers.data();
       prior.bone = a.bones[c];
       prior.gate_m = options.gate_m;
+      prior.max_rotation_rad = 2 * M_PI;
       search.Search(a.model, c, cloud, a.pool, &prior, options, options.max_hypotheses,
                     &a.graph.hypotheses(c));
       searched_again = true;

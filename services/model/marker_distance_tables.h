@@ -30,7 +30,7 @@ struct MarkerDistanceTableOptions {
   // Bin width of the correlation-score look-up table, metres.
   double score_bin_m = 0.0005;
   // Joint poses sampled per joint to find the distance ranges of adjacent-bone markers.
-  int joint_samples = 4096;
+  int joint_samples = 16384;
   // Bin width of d(x, y) in the multi-marker tables, metres (the paper: "multiple millimetres").
   double multi_marker_bin_m = 0.005;
 };

@@ -1,0 +1,90 @@
+#include "skeleton_tracker/tracker_service.h"
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "mocap/v1/markers.pb.h"
+#include "mocap/v1/pose.pb.h"
+#include "services/model/skeleton_io.h"
+#include "services/runtime/clock.h"
+#include "services/runtime/service.h"
+#include "skeleton_tracker/pose_message.h"
+#include "skeleton_tracker/skeleton_tracker.h"
+
+namespace mocap::tracker {
+
+int RunTrackerService(int argc, const char* const* argv) {
+  runtime::Service::Options service_options;
+  service_options.name = "tracker";
+  service_options.description = "real-time skeleton tracker: markers -> pose.<actor>";
+  service_options.stage = "tracker";
+  runtime::Service service(service_options);
+  std::vector<std::string> skeleton_files;
+  service.cli().add_option("--skeleton", skeleton_files,
+                           "skeleton file (<actor>.skeleton.json), one per actor")->required();
+  if (std::optional<int> exit = service.Init(argc, argv)) return *exit;
+
+  std::vector<model::Skeleton> skeletons;
+  for (const std::string& path : skeleton_files) {
+    Result<model::Skeleton> s = model::ReadSkeleton(path);
+    if (!s.ok()) {
+      std::cerr << "mocap-tracker: " << s.status().message() << "\n";
+      return 2;
+    }
+    skeletons.push_back(std::move(s).value());
+    skeletons.back().set_name(model::SkeletonNameFromPath(path));
+  }
+  Result<std::unique_ptr<SkeletonTracker>> created = SkeletonTracker::Create(skeletons);
+  if (!created.ok()) {
+    std::cerr << "mocap-tracker: " << created.status().message() << "\n";
+    return 2;
+  }
+  SkeletonTracker& tracker = *created.value();
+  std::vector<runtime::Publisher<v1::SkeletonPose>> publishers;
+  std::vector<v1::SkeletonPose> poses(skeletons.size());
+  for (const model::Skeleton& s : skeletons)
+    publishers.push_back(service.Advertise<v1::SkeletonPose>("pose." + s.name()));
+
+  std::vector<Eigen::Vector3d> points;
+  TrackedFrame frame;
+  uint64_t frames = 0, refused = 0;
+  std::vector<uint64_t> tracked(skeletons.size(), 0);
+  service.subscriber().On<v1::MarkerFrame>(
+      "markers", [&](const v1::MarkerFrame& markers, const runtime::Delivery&) {
+        if (!service.producing()) return;
+        points.resize(markers.markers_size());
+        for (int i = 0; i < markers.markers_size(); ++i)
+          points[i] = model::ToEigen(markers.markers(i).position());
+        const Status status = tracker.Track(points, &frame);
+        ++frames;
+        if (!status.ok()) {
+          ++refused;
+          service.SetMessage("frame " + std::to_string(markers.header().frame_number()) + ": " +
+                             status.message());
+        }
+        service.RecordLatency("track", static_cast<int64_t>(frame.summary.total_us * 1000));
+        for (size_t a = 0; a < skeletons.size(); ++a) {
+          tracked[a] += frame.actors[a].tracking;
+          ToSkeletonPose(skeletons[a], frame.actors[a], markers.header(), &poses[a]);
+          publishers[a].Publish(poses[a]);
+        }
+        if (markers.header().capture_time_ns() > 0)
+          service.RecordLatency("capture->tracker",
+                                runtime::WallTimeNs() - markers.header().capture_time_ns());
+      });
+  service.OnReset([&] {
+    tracker.Reset();
+    return Status::Ok();
+  });
+  service.OnStatus([&](v1::ServiceStatus* status) {
+    std::string note = std::to_string(frames) + " frames";
+    for (size_t a = 0; a < skeletons.size(); ++a)
+      note += ", " + skeletons[a].name() + " tracked " + std::to_string(tracked[a]);
+    if (refused) note += ", " + std::to_string(refused) + " refused";
+    if (status->message().empty()) status->set_message(note);
+  });
+  return service.Run();
+}
+
+}  // namespace mocap::tracker

@@ -1,0 +1,112 @@
+// The tracker on real recordings (CMU subject 85, Vicon, 41 markers, 120 Hz): a skeleton
+// calibrated from one trial (85_12) tracks another (85_02). The files' labels are the truth; the
+// model's markers are mapped to them by majority on the calibration trial only, then the labels
+// of the other trial are compared. Points are shuffled anew in every frame and the files' labels
+// never reach the calibrator or the tracker.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <random>
+
+#include "calibrator/skeleton_calibrator.h"
+#include "services/formats/c3d.h"
+#include "skeleton_tracker/skeleton_tracker.h"
+#include "tests/util/test_paths.h"
+
+namespace mocap::tracker {
+namespace {
+
+struct Frames {
+  std::vector<std::vector<Eigen::Vector3d>> points;
+  std::vector<std::vector<int>> slot;  // the file slot (its label) of every point
+};
+
+Frames Shuffled(const formats::C3dFile& c3d, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Frames f;
+  f.points.resize(c3d.frame_count);
+  f.slot.resize(c3d.frame_count);
+  std::vector<int> order;
+  for (int k = 0; k < c3d.frame_count; ++k) {
+    order.clear();
+    for (int i = 0; i < c3d.point_count; ++i)
+      if (c3d.IsValid(k, i)) order.push_back(i);
+    std::shuffle(order.begin(), order.end(), rng);
+    for (int i : order) {
+      f.points[k].push_back(c3d.PositionMetres(k, i));
+      f.slot[k].push_back(i);
+    }
+  }
+  return f;
+}
+
+TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
+  MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
+  MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
+  Result<formats::C3dFile> calibration_c3d = formats::ReadC3d(calibration_path);
+  Result<formats::C3dFile> trial_c3d = formats::ReadC3d(trial_path);
+  ASSERT_TRUE(calibration_c3d.ok()) << calibration_c3d.status().message();
+  ASSERT_TRUE(trial_c3d.ok()) << trial_c3d.status().message();
+  const Frames calibration = Shuffled(calibration_c3d.value(), 1);
+  const Frames trial = Shuffled(trial_c3d.value(), 2);
+
+  calibrator::PointCloudSequence clouds;
+  clouds.source = "85_12.c3d";
+  clouds.rate_hz = calibration_c3d->point_rate_hz;
+  clouds.frames = calibration.points;
+  Result<calibrator::SkeletonCalibration> calibrated =
+      calibrator::CalibrateSkeleton(clouds, calibrator::SkeletonCalibrationOptions{});
+  ASSERT_TRUE(calibrated.ok()) << calibrated.status().message();
+  model::Skeleton skeleton = calibrated->skeleton;
+  skeleton.set_name("subject85");
+
+  // Model marker -> file label, by majority over the calibration trial.
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton});
+  ASSERT_TRUE(tracker.ok()) << tracker.status().message();
+  std::vector<std::map<int, int>> votes(skeleton.marker_count());
+  TrackedFrame out;
+  for (size_t k = 0; k < calibration.points.size(); ++k) {
+    ASSERT_TRUE(tracker.value()->Track(calibration.points[k], &out).ok());
+    for (size_t i = 0; i < calibration.points[k].size(); ++i)
+      if (out.point_actor[i] == 0) ++votes[out.point_marker[i]][calibration.slot[k][i]];
+  }
+  std::vector<int> slot_of(skeleton.marker_count(), -1);
+  for (int m = 0; m < skeleton.marker_count(); ++m) {
+    int best = 0;
+    for (const auto& [slot, n] : votes[m])
+      if (n > best) best = n, slot_of[m] = slot;
+  }
+
+  // The other trial, from a fresh start.
+  tracker = SkeletonTracker::Create({skeleton});
+  ASSERT_TRUE(tracker.ok());
+  int64_t present = 0, agree = 0, unlabelled = 0, tracked = 0;
+  double total_us = 0;
+  for (size_t k = 0; k < trial.points.size(); ++k) {
+    ASSERT_TRUE(tracker.value()->Track(trial.points[k], &out).ok());
+    tracked += out.actors[0].tracking;
+    total_us += out.summary.total_us;
+    for (size_t i = 0; i < trial.points[k].size(); ++i) {
+      const std::string& truth = trial_c3d->labels[trial.slot[k][i]];
+      ++present;
+      if (out.point_actor[i] != 0) {
+        ++unlabelled;
+        continue;
+      }
+      const int slot = slot_of[out.point_marker[i]];
+      agree += slot >= 0 && calibration_c3d->labels[slot] == truth;
+    }
+  }
+  const double rate = double(agree) / present;
+  std::printf("85_02 with a skeleton calibrated on 85_12: %d bones, %d markers; labels agree %.5f "
+              "(%lld of %lld, %lld unlabelled), tracked %lld of %zu frames, %.0f us/frame\n",
+              skeleton.bone_count(), skeleton.marker_count(), rate, (long long)agree,
+              (long long)present, (long long)unlabelled, (long long)tracked, trial.points.size(),
+              total_us / trial.points.size());
+  EXPECT_GE(rate, 0.99);
+}
+
+}  // namespace
+}  // namespace mocap::tracker

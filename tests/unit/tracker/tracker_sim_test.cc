@@ -1,0 +1,125 @@
+// The tracker on the synthetic studio's scenarios with their exact truth: two actors, 0.5 mm
+// noise, 10 % ghosts near the bodies, 20 % occlusion including whole limbs for up to 1 s, the
+// points of every frame shuffled anew. The skeletons are the simulator's truth skeletons.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+
+#include "services/sim/scenario.h"
+#include "skeleton_tracker/skeleton_tracker.h"
+
+namespace mocap::tracker {
+namespace {
+
+struct SimScore {
+  int64_t present = 0, correct = 0, wrong = 0;
+  int64_t ghosts = 0, ghosts_unlabelled = 0;
+  double joint_error_sum = 0;
+  int64_t joint_samples = 0;
+  int64_t actor_frames = 0, tracked_frames = 0;
+  double worst_frame_us = 0, total_us = 0;
+
+  double label_rate() const { return present ? double(correct) / present : 0; }
+  double ghost_rate() const { return ghosts ? double(ghosts_unlabelled) / ghosts : 1; }
+  double joint_error() const { return joint_samples ? joint_error_sum / joint_samples : 1e9; }
+};
+
+sim::ScenarioOptions Options(const std::string& name) {
+  sim::ScenarioOptions o;
+  o.name = name;
+  o.seed = 21;
+  o.actors = 2;
+  o.seconds = 8;
+  o.marker_noise_m = 0.0005;
+  o.ghost_rate = 0.1;
+  o.occlusion = 0.2;
+  o.max_limb_dropout_s = 1.0;
+  return o;
+}
+
+// Tracks the scenario; `dropout` hides every point of actor 0 in frames [first, last).
+SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropout_last = -1,
+               std::vector<int>* tracked_actor0 = nullptr) {
+  std::vector<model::Skeleton> skeletons;
+  for (const sim::ActorTruth& a : scenario.actors) skeletons.push_back(a.skeleton());
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create(skeletons);
+  EXPECT_TRUE(tracker.ok()) << tracker.status().message();
+  SimScore score;
+  if (!tracker.ok()) return score;
+  std::mt19937_64 rng(99);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<const sim::ObservedPoint*> truth;
+  TrackedFrame out;
+  for (int f = 0; f < scenario.frame_count; ++f) {
+    truth.clear();
+    for (const sim::ObservedPoint& p : scenario.observed[f])
+      if (!(f >= dropout_first && f < dropout_last && p.actor == 0)) truth.push_back(&p);
+    std::shuffle(truth.begin(), truth.end(), rng);  // anew, whatever the simulator did
+    points.clear();
+    for (const auto* p : truth) points.push_back(p->position);
+    EXPECT_TRUE(tracker.value()->Track(points, &out).ok());
+    score.total_us += out.summary.total_us;
+    score.worst_frame_us = std::max(score.worst_frame_us, out.summary.total_us);
+    for (size_t i = 0; i < truth.size(); ++i) {
+      if (truth[i]->ghost()) {
+        ++score.ghosts;
+        score.ghosts_unlabelled += out.point_actor[i] < 0;
+        continue;
+      }
+      ++score.present;
+      const bool right = out.point_actor[i] == truth[i]->actor && out.point_marker[i] == truth[i]->marker;
+      score.correct += right;
+      score.wrong += !right && out.point_actor[i] >= 0;
+    }
+    for (size_t a = 0; a < scenario.actors.size(); ++a) {
+      ++score.actor_frames;
+      if (tracked_actor0 && a == 0) tracked_actor0->push_back(out.actors[0].tracking);
+      if (!out.actors[a].tracking) continue;
+      ++score.tracked_frames;
+      for (int b = 0; b < scenario.actors[a].bone_count(); ++b) {
+        score.joint_error_sum += (out.actors[a].world_from_bone[b].translation() -
+                                  scenario.actors[a].JointCentre(f, b)).norm();
+        ++score.joint_samples;
+      }
+    }
+  }
+  return score;
+}
+
+class TrackerScenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
+  Result<sim::Scenario> scenario = sim::MakeScenario(Options(GetParam()));
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  const SimScore s = Track(scenario.value());
+  std::printf("%s: %lld present, labelled right %.5f (%lld wrong), ghosts unlabelled %.5f, joint "
+              "error %.2f mm, tracked %.4f, occlusion %.3f, %.0f us/frame mean, %.0f worst\n",
+              GetParam().c_str(), (long long)s.present, s.label_rate(), (long long)s.wrong,
+              s.ghost_rate(), 1000 * s.joint_error(), double(s.tracked_frames) / s.actor_frames,
+              scenario->summary.occlusion_fraction(), s.total_us / scenario->frame_count,
+              s.worst_frame_us);
+  EXPECT_GE(s.label_rate(), 0.999);
+  EXPECT_GE(s.ghost_rate(), 0.99);
+  EXPECT_LE(s.joint_error(), 0.005);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario,
+                         ::testing::Values("walk", "reach", "head", "gym", "mixed"));
+
+TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
+  sim::ScenarioOptions o = Options("walk");
+  o.occlusion = 0.1;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  std::vector<int> tracked;
+  const int first = 300, last = 420;  // one second without actor 0
+  Track(scenario.value(), first, last, &tracked);
+  for (int f = first; f < last; ++f) EXPECT_FALSE(tracked[f]) << "frame " << f;
+  for (int f = last + 1; f < scenario->frame_count; ++f)
+    EXPECT_TRUE(tracked[f]) << "actor 0 not tracked at frame " << f << " after the dropout";
+}
+
+}  // namespace
+}  // namespace mocap::tracker

@@ -270,6 +270,7 @@ struct Subscriber::Impl {
   uint64_t drops = 0;
   int64_t interval_start_ns = MonotonicNs();
   mocap::v1::Header scratch_header;  // for messages no route claims
+  int receive_timeout_ms = -1;       // ZMQ_RCVTIMEO as last set
 
   explicit Impl(const Options& o)
       : options(o),
@@ -298,11 +299,20 @@ struct Subscriber::Impl {
     return streams.back();
   }
 
-  // Takes one [topic, payload] message off the socket; false when none is waiting. A message of
-  // another shape is consumed whole and `*well_shaped` is false.
-  bool ReceiveOne(bool* well_shaped) {
+  // Takes one [topic, payload] message off the socket, waiting up to `timeout_ms` (0: only what
+  // is there); false when none came. A message of another shape is consumed whole and
+  // `*well_shaped` is false. Waiting in a blocking receive (with ZMQ_RCVTIMEO) rather than in
+  // zmq_poll saves the poll's extra system calls on every message.
+  bool ReceiveOne(bool* well_shaped, long timeout_ms = 0) {
     void* s = socket.handle();
-    if (zmq_msg_recv(&topic_frame, s, ZMQ_DONTWAIT) < 0) return false;
+    if (timeout_ms > 0) {
+      const int t = static_cast<int>(std::min<long>(timeout_ms, 1 << 30));
+      if (t != receive_timeout_ms) {
+        zmq_setsockopt(s, ZMQ_RCVTIMEO, &t, sizeof t);
+        receive_timeout_ms = t;
+      }
+    }
+    if (zmq_msg_recv(&topic_frame, s, timeout_ms > 0 ? 0 : ZMQ_DONTWAIT) < 0) return false;
     *well_shaped = false;
     if (!zmq_msg_more(&topic_frame)) return true;
     zmq_msg_recv(&payload_frame, s, 0);
@@ -488,13 +498,13 @@ void Subscriber::OnRaw(std::string prefix, RawHandler handler) {
 
 int Subscriber::Poll(std::chrono::milliseconds timeout) {
   impl_->DrainMonitor();
-  zmq_pollitem_t item{impl_->socket.handle(), 0, ZMQ_POLLIN, 0};
-  if (zmq_poll(&item, 1, static_cast<long>(timeout.count())) <= 0) return 0;
   // A bounded batch, so a flood on the bus cannot starve the caller's other duties.
   constexpr int kMaxBatch = 1000;
   int handled = 0;
   bool well_shaped = false;
-  while (handled < kMaxBatch && impl_->ReceiveOne(&well_shaped)) {
+  long wait_ms = static_cast<long>(timeout.count());
+  while (handled < kMaxBatch && impl_->ReceiveOne(&well_shaped, wait_ms)) {
+    wait_ms = 0;  // only the first message is waited for
     ++handled;
     Route* route = impl_->RouteFor(impl_->Topic());
     Delivery delivery;
@@ -508,8 +518,10 @@ Status Subscriber::ReceiveInto(std::string_view prefix, Route& target,
   impl_->Subscribe(prefix);
   const int64_t deadline = MonotonicNs() + ToNs(timeout);
   bool well_shaped = false;
+  long wait_ms = static_cast<long>(timeout.count());
   while (true) {
-    while (impl_->ReceiveOne(&well_shaped)) {
+    while (impl_->ReceiveOne(&well_shaped, wait_ms)) {
+      wait_ms = 0;
       const std::string_view topic = impl_->Topic();
       const bool wanted = StartsWith(topic, prefix);
       Route* route = wanted ? &target : impl_->RouteFor(topic);
@@ -523,8 +535,7 @@ Status Subscriber::ReceiveInto(std::string_view prefix, Route& target,
     }
     const int64_t left_ms = (deadline - MonotonicNs() + 999'999) / 1'000'000;
     if (left_ms <= 0) break;
-    zmq_pollitem_t item{impl_->socket.handle(), 0, ZMQ_POLLIN, 0};
-    zmq_poll(&item, 1, static_cast<long>(left_ms));
+    wait_ms = static_cast<long>(left_ms);
   }
   return Unavailable("no message on '" + std::string(prefix) + "' within " +
                      std::to_string(timeout.count()) + " ms from " + DescribeConnections());

@@ -1,1 +1,15 @@
-# Filled in by the module's issue.
+# Offline calibration: the skeleton from a free gym motion (paper section 4), later the camera
+# rig. A pure core library (no bus) and the `mocap-calibrator` batch tool.
+find_package(Ceres REQUIRED)
+
+add_library(mocap_calibrator STATIC
+  marker_labelling.cc
+  marker_clustering.cc
+  bone_motion.cc
+  joint_estimation.cc
+  skeleton_parameters.cc
+  template_matching.cc
+  skeleton_calibrator.cc)
+target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_base Eigen3::Eigen
+  PRIVATE Ceres::ceres)
+target_include_directories(mocap_calibrator PUBLIC ${CMAKE_SOURCE_DIR})

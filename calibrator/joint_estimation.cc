@@ -1,0 +1,455 @@
+#include "calibrator/joint_estimation.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+
+namespace mocap::calibrator {
+namespace {
+
+// T_a(t) c_a - T_b(t) c_b: the joint seen from both rigid sides must coincide.
+struct RigidRigidResidual {
+  RigidRigidResidual(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) : a_(a), b_(b) {}
+  template <typename T>
+  bool operator()(const T* ca, const T* cb, T* r) const {
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> pa(ca), pb(cb);
+    Eigen::Map<Eigen::Matrix<T, 3, 1>> out(r);
+    out = (a_.linear().cast<T>() * pa + a_.translation().cast<T>()) -
+          (b_.linear().cast<T>() * pb + b_.translation().cast<T>());
+    return true;
+  }
+  Eigen::Isometry3d a_, b_;
+};
+
+// |T_a(t) c_a - x_i(t)| - r_i (Kirk et al. 2005, with the joint carried by the rigid side).
+struct RigidDistanceResidual {
+  RigidDistanceResidual(const Eigen::Isometry3d& a, const Eigen::Vector3d& x) : a_(a), x_(x) {}
+  template <typename T>
+  bool operator()(const T* ca, const T* radius, T* r) const {
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> pa(ca);
+    const Eigen::Matrix<T, 3, 1> d =
+        a_.linear().cast<T>() * pa + a_.translation().cast<T>() - x_.cast<T>();
+    r[0] = d.norm() - radius[0];
+    return true;
+  }
+  Eigen::Isometry3d a_;
+  Eigen::Vector3d x_;
+};
+
+// |p(t) - x_i(t)| - r_i (Kirk et al. 2005).
+struct DistanceResidual {
+  explicit DistanceResidual(const Eigen::Vector3d& x) : x_(x) {}
+  template <typename T>
+  bool operator()(const T* p, const T* radius, T* r) const {
+    const Eigen::Matrix<T, 3, 1> d = Eigen::Map<const Eigen::Matrix<T, 3, 1>>(p) - x_.cast<T>();
+    r[0] = d.norm() - radius[0];
+    return true;
+  }
+  Eigen::Vector3d x_;
+};
+
+struct PriorResidual {
+  PriorResidual(const Eigen::Vector3d& target, double weight) : target_(target), w_(weight) {}
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = T(w_) * (p[k] - T(target_[k]));
+    return true;
+  }
+  Eigen::Vector3d target_;
+  double w_;
+};
+
+// Markers of `bone` seen in frame f.
+int VisibleCount(const LabelledSequence& s, const BoneMotion& bone, int f) {
+  int n = 0;
+  for (int m : bone.markers) n += s.present(m, f);
+  return n;
+}
+
+bool Centroid(const LabelledSequence& s, const BoneMotion& bone, int f, Eigen::Vector3d* c) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int m : bone.markers)
+    if (s.present(m, f)) {
+      sum += s.positions[m][f];
+      ++n;
+    }
+  if (n == 0) return false;
+  *c = sum / n;
+  return true;
+}
+
+// Whether frame f constrains the joint between a and b.
+bool Usable(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b, int f) {
+  if (a.rigid && b.rigid) return a.valid[f] && b.valid[f];
+  if (a.rigid) return a.valid[f] && VisibleCount(s, b, f) > 0;
+  if (b.rigid) return b.valid[f] && VisibleCount(s, a, f) > 0;
+  return VisibleCount(s, a, f) + VisibleCount(s, b, f) >= 3;
+}
+
+bool Feasible(const BoneMotion& a, const BoneMotion& b) {
+  if (a.rigid || b.rigid) return !a.markers.empty() && !b.markers.empty();
+  // Kirk's cost needs four markers: with three, every frame fits any radii exactly.
+  return a.markers.size() + b.markers.size() >= 4;
+}
+
+// Solves the joint's constants (and per-frame positions for Kirk/Kirk) on `frames`.
+class JointProblem {
+ public:
+  JointProblem(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b,
+               const JointEstimationOptions& o)
+      : s_(s), a_(a), b_(b), o_(o) {}
+
+  JointEstimate Solve(const std::vector<int>& frames, const JointEstimate* initial,
+                      bool robust, bool per_frame_output);
+
+ private:
+  void Initialise(const std::vector<int>& frames, const JointEstimate* initial);
+  void AddSide(ceres::Problem* problem, const BoneMotion& side, double* centre,
+               std::vector<double>* radii, int f, double* joint, const BoneMotion* other,
+               double* other_centre, ceres::LossFunction* loss);
+  double Cost(const std::vector<int>& frames) const;
+  Eigen::Vector3d JointAt(int f, int frame_slot) const;
+
+  const LabelledSequence& s_;
+  const BoneMotion& a_;
+  const BoneMotion& b_;
+  const JointEstimationOptions& o_;
+  Eigen::Vector3d ca_ = Eigen::Vector3d::Zero(), cb_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d prior_a_ = Eigen::Vector3d::Zero(), prior_b_ = Eigen::Vector3d::Zero();
+  std::vector<double> ra_, rb_;
+  // Kirk/Kirk only: the joint per used frame, and the prior (point between the bones).
+  std::vector<Eigen::Vector3d> p_, mid_;
+};
+
+void JointProblem::Initialise(const std::vector<int>& frames, const JointEstimate* initial) {
+  mid_.assign(frames.size(), Eigen::Vector3d::Zero());
+  Eigen::Vector3d sum_a = Eigen::Vector3d::Zero(), sum_b = Eigen::Vector3d::Zero();
+  int na = 0, nb = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const int f = frames[i];
+    Eigen::Vector3d c1, c2;
+    const bool h1 = Centroid(s_, a_, f, &c1), h2 = Centroid(s_, b_, f, &c2);
+    mid_[i] = h1 && h2 ? 0.5 * (c1 + c2) : (h1 ? c1 : c2);
+    if (a_.rigid && a_.valid[f]) {
+      sum_a += a_.world_from_local[f].inverse() * mid_[i];
+      ++na;
+    }
+    if (b_.rigid && b_.valid[f]) {
+      sum_b += b_.world_from_local[f].inverse() * mid_[i];
+      ++nb;
+    }
+  }
+  prior_a_ = na ? Eigen::Vector3d(sum_a / na) : Eigen::Vector3d::Zero();
+  prior_b_ = nb ? Eigen::Vector3d(sum_b / nb) : Eigen::Vector3d::Zero();
+  ca_ = initial ? initial->centre_in_a : prior_a_;
+  cb_ = initial ? initial->centre_in_b : prior_b_;
+  p_.assign(frames.size(), Eigen::Vector3d::Zero());
+  for (size_t i = 0; i < frames.size(); ++i) p_[i] = JointAt(frames[i], static_cast<int>(i));
+  if (!a_.rigid && !b_.rigid) p_ = mid_;
+  auto radii = [&](const BoneMotion& side, const std::vector<double>* given) {
+    std::vector<double> r(side.markers.size(), 0.1);
+    if (given && given->size() == r.size()) return *given;
+    for (size_t k = 0; k < side.markers.size(); ++k) {
+      double sum = 0;
+      int n = 0;
+      for (size_t i = 0; i < frames.size(); ++i)
+        if (s_.present(side.markers[k], frames[i])) {
+          sum += (p_[i] - s_.positions[side.markers[k]][frames[i]]).norm();
+          ++n;
+        }
+      if (n) r[k] = sum / n;
+    }
+    return r;
+  };
+  if (!a_.rigid) ra_ = radii(a_, initial ? &initial->radius_a : nullptr);
+  if (!b_.rigid) rb_ = radii(b_, initial ? &initial->radius_b : nullptr);
+  if (initial && !a_.rigid && !b_.rigid) {
+    // Per-frame start: a few Gauss-Newton steps on the distances with the radii fixed.
+    for (size_t i = 0; i < frames.size(); ++i) {
+      Eigen::Vector3d p = p_[i];
+      for (int it = 0; it < 8; ++it) {
+        Eigen::Matrix3d jtj = 1e-6 * Eigen::Matrix3d::Identity();
+        Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
+        auto add = [&](const BoneMotion& side, const std::vector<double>& r) {
+          for (size_t k = 0; k < side.markers.size(); ++k) {
+            if (!s_.present(side.markers[k], frames[i])) continue;
+            const Eigen::Vector3d d = p - s_.positions[side.markers[k]][frames[i]];
+            const double len = std::max(d.norm(), 1e-9);
+            const Eigen::Vector3d j = d / len;
+            jtj += j * j.transpose();
+            jtr += j * (len - r[k]);
+          }
+        };
+        add(a_, ra_);
+        add(b_, rb_);
+        p -= jtj.ldlt().solve(jtr);
+      }
+      if (p.allFinite() && (p - mid_[i]).norm() < 1.0) p_[i] = p;
+    }
+  }
+}
+
+Eigen::Vector3d JointProblem::JointAt(int f, int slot) const {
+  const bool va = a_.rigid && a_.valid[f], vb = b_.rigid && b_.valid[f];
+  if (va && vb) return 0.5 * (a_.world_from_local[f] * ca_ + b_.world_from_local[f] * cb_);
+  if (va) return a_.world_from_local[f] * ca_;
+  if (vb) return b_.world_from_local[f] * cb_;
+  if (!a_.rigid && !b_.rigid && slot >= 0 && slot < static_cast<int>(p_.size())) return p_[slot];
+  return MissingPoint();
+}
+
+void JointProblem::AddSide(ceres::Problem* problem, const BoneMotion& side, double* centre,
+                           std::vector<double>* radii, int f, double* joint,
+                           const BoneMotion* other, double* other_centre,
+                           ceres::LossFunction* loss) {
+  // Called for the non-rigid side: distances from the joint (carried by `other` if rigid).
+  for (size_t k = 0; k < side.markers.size(); ++k) {
+    const int m = side.markers[k];
+    if (!s_.present(m, f)) continue;
+    if (other) {
+      problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<RigidDistanceResidual, 1, 3, 1>(
+              new RigidDistanceResidual(other->world_from_local[f], s_.positions[m][f])),
+          loss, other_centre, &(*radii)[k]);
+    } else {
+      problem->AddResidualBlock(new ceres::AutoDiffCostFunction<DistanceResidual, 1, 3, 1>(
+                                    new DistanceResidual(s_.positions[m][f])),
+                                loss, joint, &(*radii)[k]);
+    }
+  }
+  (void)centre;
+}
+
+double JointProblem::Cost(const std::vector<int>& frames) const {
+  double sq = 0;
+  long long n = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const int f = frames[i];
+    const bool va = a_.rigid && a_.valid[f], vb = b_.rigid && b_.valid[f];
+    if (va && vb) {
+      sq += (a_.world_from_local[f] * ca_ - b_.world_from_local[f] * cb_).squaredNorm() / 2;
+      ++n;
+      continue;
+    }
+    const Eigen::Vector3d p = JointAt(f, static_cast<int>(i));
+    if (!IsPresent(p)) continue;
+    auto add = [&](const BoneMotion& side, const std::vector<double>& r) {
+      for (size_t k = 0; k < side.markers.size(); ++k)
+        if (s_.present(side.markers[k], f)) {
+          const double e = (p - s_.positions[side.markers[k]][f]).norm() - r[k];
+          sq += e * e;
+          ++n;
+        }
+    };
+    if (!a_.rigid) add(a_, ra_);
+    if (!b_.rigid) add(b_, rb_);
+  }
+  return n ? std::sqrt(sq / n) : std::numeric_limits<double>::infinity();
+}
+
+JointEstimate JointProblem::Solve(const std::vector<int>& frames, const JointEstimate* initial,
+                                  bool robust, bool per_frame_output) {
+  Initialise(frames, initial);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::HuberLoss huber(o_.huber_m);
+  ceres::LossFunction* loss = robust ? &huber : nullptr;
+  const bool kirk_kirk = !a_.rigid && !b_.rigid;
+  int used = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const int f = frames[i];
+    if (!Usable(s_, a_, b_, f)) continue;
+    ++used;
+    if (a_.rigid && b_.rigid) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RigidRigidResidual, 3, 3, 3>(
+                                   new RigidRigidResidual(a_.world_from_local[f],
+                                                          b_.world_from_local[f])),
+                               loss, ca_.data(), cb_.data());
+    } else if (a_.rigid) {
+      AddSide(&problem, b_, nullptr, &rb_, f, nullptr, &a_, ca_.data(), loss);
+    } else if (b_.rigid) {
+      AddSide(&problem, a_, nullptr, &ra_, f, nullptr, &b_, cb_.data(), loss);
+    } else {
+      AddSide(&problem, a_, nullptr, &ra_, f, p_[i].data(), nullptr, nullptr, loss);
+      AddSide(&problem, b_, nullptr, &rb_, f, p_[i].data(), nullptr, nullptr, loss);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(
+                                   new PriorResidual(mid_[i], o_.prior_weight)),
+                               nullptr, p_[i].data());
+    }
+  }
+  JointEstimate out;
+  out.bone_a = -1;
+  out.frames_used = used;
+  out.feasible = Feasible(a_, b_) && used >= 6;
+  if (!out.feasible) {
+    out.cost_m = std::numeric_limits<double>::infinity();
+    return out;
+  }
+  const double w = o_.prior_weight * std::sqrt(static_cast<double>(used));
+  if (a_.rigid)
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual(prior_a_, w)),
+        nullptr, ca_.data());
+  if (b_.rigid)
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual(prior_b_, w)),
+        nullptr, cb_.data());
+  ceres::Solver::Options options;
+  options.max_num_iterations = o_.max_iterations;
+  options.linear_solver_type = kirk_kirk ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
+  options.logging_type = ceres::SILENT;
+  options.num_threads = 1;
+  if (kirk_kirk) {
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (auto& p : p_)
+      if (problem.HasParameterBlock(p.data())) ordering->AddElementToGroup(p.data(), 0);
+    for (auto& r : ra_)
+      if (problem.HasParameterBlock(&r)) ordering->AddElementToGroup(&r, 1);
+    for (auto& r : rb_)
+      if (problem.HasParameterBlock(&r)) ordering->AddElementToGroup(&r, 1);
+    options.linear_solver_ordering.reset(ordering);
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  out.centre_in_a = ca_;
+  out.centre_in_b = cb_;
+  out.radius_a = ra_;
+  out.radius_b = rb_;
+  out.cost_m = Cost(frames);
+  if (per_frame_output) {
+    out.world.assign(s_.frame_count, MissingPoint());
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (Usable(s_, a_, b_, frames[i]))
+        out.world[frames[i]] = JointAt(frames[i], static_cast<int>(i));
+  }
+  return out;
+}
+
+}  // namespace
+
+JointEstimate SolveJoint(const LabelledSequence& sequence, const BoneMotion& a, const BoneMotion& b,
+                         const std::vector<int>& frames, const JointEstimationOptions& options,
+                         const JointEstimate* initial) {
+  JointProblem problem(sequence, a, b, options);
+  return problem.Solve(frames, initial, false, false);
+}
+
+JointEstimate SolveJointAllFrames(const LabelledSequence& sequence, const BoneMotion& a,
+                                  const BoneMotion& b, const JointEstimationOptions& options,
+                                  const JointEstimate& initial) {
+  std::vector<int> frames;
+  const bool kirk_kirk = !a.rigid && !b.rigid;
+  // Kirk/Kirk has a joint position per frame, so every frame is solved; otherwise the constants
+  // can be estimated on a stride and the positions follow from the bone transforms.
+  const int stride = kirk_kirk ? 1 : std::max(1, options.frame_stride);
+  for (int f = 0; f < sequence.frame_count; f += stride) frames.push_back(f);
+  JointProblem problem(sequence, a, b, options);
+  JointEstimate out = problem.Solve(frames, &initial, true, true);
+  if (stride > 1 && out.feasible) {
+    // Fill the frames between the stride from the bone transforms.
+    for (int f = 0; f < sequence.frame_count; ++f) {
+      if (IsPresent(out.world[f]) || !Usable(sequence, a, b, f)) continue;
+      const bool va = a.rigid && a.valid[f], vb = b.rigid && b.valid[f];
+      if (va && vb)
+        out.world[f] = 0.5 * (a.world_from_local[f] * out.centre_in_a +
+                              b.world_from_local[f] * out.centre_in_b);
+      else if (va)
+        out.world[f] = a.world_from_local[f] * out.centre_in_a;
+      else if (vb)
+        out.world[f] = b.world_from_local[f] * out.centre_in_b;
+    }
+  }
+  out.bone_a = initial.bone_a;
+  out.bone_b = initial.bone_b;
+  return out;
+}
+
+std::vector<int> SampleFrames(const LabelledSequence& sequence, int count, uint64_t seed) {
+  std::vector<int> frames;
+  const int n = sequence.frame_count;
+  if (n == 0 || count <= 0) return frames;
+  count = std::min(count, n);
+  std::mt19937_64 rng(seed);
+  for (int i = 0; i < count; ++i) {
+    const int lo = static_cast<int>(static_cast<long long>(i) * n / count);
+    const int hi = std::max(lo, static_cast<int>(static_cast<long long>(i + 1) * n / count) - 1);
+    // Of a few random candidates in the slice, the one that shows the most markers.
+    int best = lo, best_seen = -1;
+    for (int c = 0; c < 4; ++c) {
+      const int f = std::uniform_int_distribution<int>(lo, hi)(rng);
+      int seen = 0;
+      for (int m = 0; m < sequence.marker_count(); ++m) seen += sequence.present(m, f);
+      if (seen > best_seen) {
+        best_seen = seen;
+        best = f;
+      }
+    }
+    frames.push_back(best);
+  }
+  return frames;
+}
+
+SkeletonStructure FindStructure(const LabelledSequence& sequence,
+                                const std::vector<BoneMotion>& bones,
+                                const JointEstimationOptions& options) {
+  const int n = static_cast<int>(bones.size());
+  SkeletonStructure out;
+  out.cost.assign(n, std::vector<double>(n, std::numeric_limits<double>::infinity()));
+  std::vector<std::vector<JointEstimate>> solved(n, std::vector<JointEstimate>(n));
+  const std::vector<int> samples = SampleFrames(sequence, options.sample_frames, options.seed);
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (!Feasible(bones[a], bones[b])) continue;
+      std::vector<int> frames;
+      for (int f : samples)
+        if (Usable(sequence, bones[a], bones[b], f)) frames.push_back(f);
+      if (static_cast<int>(frames.size()) < options.sample_frames / 2) {
+        // Too few of the common samples show both bones: sample among the frames that do.
+        std::vector<int> usable;
+        for (int f = 0; f < sequence.frame_count; ++f)
+          if (Usable(sequence, bones[a], bones[b], f)) usable.push_back(f);
+        frames.clear();
+        const int want = std::min<int>(options.sample_frames, static_cast<int>(usable.size()));
+        for (int i = 0; i < want; ++i)
+          frames.push_back(usable[static_cast<size_t>(i) * usable.size() / want]);
+      }
+      JointEstimate j = SolveJoint(sequence, bones[a], bones[b], frames, options);
+      j.bone_a = a;
+      j.bone_b = b;
+      if (j.feasible) out.cost[a][b] = out.cost[b][a] = j.cost_m;
+      solved[a][b] = std::move(j);
+    }
+  // Prim's minimum spanning tree from the bone with the most markers.
+  if (n == 0) return out;
+  int start = 0;
+  for (int b = 1; b < n; ++b)
+    if (bones[b].markers.size() > bones[start].markers.size()) start = b;
+  std::vector<char> in_tree(n, 0);
+  in_tree[start] = 1;
+  for (int added = 1; added < n; ++added) {
+    double best = std::numeric_limits<double>::infinity();
+    int ba = -1, bb = -1;
+    for (int a = 0; a < n; ++a) {
+      if (!in_tree[a]) continue;
+      for (int b = 0; b < n; ++b)
+        if (!in_tree[b] && out.cost[a][b] < best) {
+          best = out.cost[a][b];
+          ba = a;
+          bb = b;
+        }
+    }
+    if (ba < 0) break;
+    in_tree[bb] = 1;
+    const int lo = std::min(ba, bb), hi = std::max(ba, bb);
+    out.joints.push_back(solved[lo][hi]);
+  }
+  return out;
+}
+
+}  // namespace mocap::calibrator

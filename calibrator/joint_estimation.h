@@ -1,0 +1,90 @@
+// Step 3 of skeleton calibration (paper section 4): the joints between bones, and from them the
+// skeleton's structure.
+//
+// A joint between bones a and b is a point that stays put relative to both. Two formulations,
+// combined per side of the joint:
+//  - a side with an orientation (>= 3 non-collinear markers, bone_motion.h): the joint is a
+//    constant point c in that bone's local frame, seen in the world at T(t) c (the "constant in
+//    both frames" formulation of O'Brien et al. 2000 and Silaghi et al. 1998);
+//  - a side with one or two markers: Kirk et al. 2005: the joint stays at a constant distance r_i
+//    from each marker i, residual |p(t) - x_i(t)| - r_i with a free joint position p(t) per frame.
+// Residuals: rigid/rigid T_a c_a - T_b c_b; rigid/Kirk |T_a c_a - x_i| - r_i; Kirk/Kirk
+// |p(t) - x_i(t)| - r_i over the markers of both bones (needs >= 3 markers in all). A weak prior
+// towards the point between the two bones fixes the free direction of a hinge (any point on its
+// axis fits) and keeps Kirk's cost from escaping to infinity.
+//
+// The structure: the joint cost (RMS residual, metres) of every pair of bones on ~20
+// pseudo-randomly sampled frames, and the minimum spanning tree of those costs. The joints of the
+// tree are then solved over all frames with Ceres (Huber loss), initialised from the samples.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "calibrator/bone_motion.h"
+#include "calibrator/marker_sequence.h"
+
+namespace mocap::calibrator {
+
+struct JointEstimationOptions {
+  // Frames sampled for the structure search (stratified pseudo-random).
+  int sample_frames = 20;
+  uint64_t seed = 20050620;
+  // Scale of the Huber loss of the all-frame solve, metres.
+  double huber_m = 0.01;
+  // Weight of the prior towards the point between the bones, relative to the data.
+  double prior_weight = 0.03;
+  int max_iterations = 60;
+  // Use every `frame_stride`-th frame to estimate the joint's constants in the all-frame solve;
+  // the per-frame joint positions are still produced for every frame.
+  int frame_stride = 1;
+};
+
+// The joint between bones a and b.
+struct JointEstimate {
+  int bone_a = -1, bone_b = -1;
+  // The joint centre in the local frame of a side that is rigid (bone_motion.h).
+  Eigen::Vector3d centre_in_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d centre_in_b = Eigen::Vector3d::Zero();
+  // Distance from the joint to each marker of a side that is not rigid (Kirk), metres.
+  std::vector<double> radius_a, radius_b;
+  // RMS of the residuals, metres: the joint cost.
+  double cost_m = 0;
+  // Frames that constrained the solve.
+  int frames_used = 0;
+  // Whether the pair can have a joint at all (enough markers, frames seen together).
+  bool feasible = false;
+  // Per frame: the joint centre in the world, MissingPoint() where it is undetermined.
+  std::vector<Eigen::Vector3d> world;
+};
+
+// Solves the joint between `a` and `b` on `frames` (constants only, no per-frame output). When
+// `initial` is given it starts from there.
+JointEstimate SolveJoint(const LabelledSequence& sequence, const BoneMotion& a, const BoneMotion& b,
+                         const std::vector<int>& frames, const JointEstimationOptions& options,
+                         const JointEstimate* initial = nullptr);
+
+// Solves over every frame (initialised from `initial`, the sample solution), and fills `world`.
+JointEstimate SolveJointAllFrames(const LabelledSequence& sequence, const BoneMotion& a,
+                                  const BoneMotion& b, const JointEstimationOptions& options,
+                                  const JointEstimate& initial);
+
+// Stratified pseudo-random frames where many markers are seen: one per equal slice of the
+// sequence.
+std::vector<int> SampleFrames(const LabelledSequence& sequence, int count, uint64_t seed);
+
+struct SkeletonStructure {
+  // Edges (bone a, bone b) of the minimum spanning tree, with their sample solutions.
+  std::vector<JointEstimate> joints;
+  // cost[a][b]: the joint cost of every pair on the samples (metres; +inf when infeasible).
+  std::vector<std::vector<double>> cost;
+};
+
+// Pairwise costs on the sampled frames and their minimum spanning tree (Prim). Bones that
+// cannot be joined to any other stay out of the tree (`joints` then has fewer than n-1 edges).
+SkeletonStructure FindStructure(const LabelledSequence& sequence,
+                                const std::vector<BoneMotion>& bones,
+                                const JointEstimationOptions& options);
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,276 @@
+#include "calibrator/marker_clustering.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+
+namespace mocap::calibrator {
+
+DistanceVariation ComputeDistanceVariation(const LabelledSequence& sequence,
+                                           int min_overlap_frames) {
+  const int n = sequence.marker_count();
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(n, n), sum2 = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXi count = Eigen::MatrixXi::Zero(n, n);
+  std::vector<int> present;
+  present.reserve(n);
+  for (int f = 0; f < sequence.frame_count; ++f) {
+    present.clear();
+    for (int m = 0; m < n; ++m)
+      if (sequence.present(m, f)) present.push_back(m);
+    for (size_t x = 0; x < present.size(); ++x)
+      for (size_t y = x + 1; y < present.size(); ++y) {
+        const int a = present[x], b = present[y];
+        const double d = (sequence.positions[a][f] - sequence.positions[b][f]).norm();
+        sum(a, b) += d;
+        sum2(a, b) += d * d;
+        ++count(a, b);
+      }
+  }
+  DistanceVariation v;
+  v.mean = Eigen::MatrixXd::Zero(n, n);
+  v.stddev = Eigen::MatrixXd::Zero(n, n);
+  v.count = Eigen::MatrixXi::Zero(n, n);
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      const int c = count(a, b);
+      v.count(a, b) = v.count(b, a) = c;
+      if (c < std::max(2, min_overlap_frames)) {
+        v.mean(a, b) = v.mean(b, a) = std::numeric_limits<double>::quiet_NaN();
+        v.stddev(a, b) = v.stddev(b, a) = std::numeric_limits<double>::infinity();
+        continue;
+      }
+      const double mean = sum(a, b) / c;
+      v.mean(a, b) = v.mean(b, a) = mean;
+      v.stddev(a, b) = v.stddev(b, a) = std::sqrt(std::max(0.0, sum2(a, b) / c - mean * mean));
+    }
+  return v;
+}
+
+std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
+                                double* inertia) {
+  const int n = static_cast<int>(points.rows());
+  std::mt19937_64 rng(seed);
+  std::vector<int> best_labels(n, 0), labels(n);
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<double> d2(n);
+  Eigen::MatrixXd centres(k, points.cols());
+  for (int run = 0; run < std::max(1, restarts); ++run) {
+    // Seeding: each next centre drawn with probability proportional to D(x)^2.
+    centres.row(0) = points.row(std::uniform_int_distribution<int>(0, n - 1)(rng));
+    for (int i = 0; i < n; ++i) d2[i] = (points.row(i) - centres.row(0)).squaredNorm();
+    for (int c = 1; c < k; ++c) {
+      const double total = std::accumulate(d2.begin(), d2.end(), 0.0);
+      int pick = 0;
+      if (total > 0) {
+        double u = std::uniform_real_distribution<double>(0, total)(rng);
+        for (pick = 0; pick < n - 1 && u >= d2[pick]; ++pick) u -= d2[pick];
+      } else {
+        pick = std::uniform_int_distribution<int>(0, n - 1)(rng);
+      }
+      centres.row(c) = points.row(pick);
+      for (int i = 0; i < n; ++i)
+        d2[i] = std::min(d2[i], (points.row(i) - centres.row(c)).squaredNorm());
+    }
+    // Lloyd iterations.
+    double cost = 0;
+    for (int iteration = 0; iteration < 100; ++iteration) {
+      bool changed = iteration == 0;
+      cost = 0;
+      for (int i = 0; i < n; ++i) {
+        int arg = 0;
+        double dmin = std::numeric_limits<double>::infinity();
+        for (int c = 0; c < k; ++c) {
+          const double d = (points.row(i) - centres.row(c)).squaredNorm();
+          if (d < dmin) {
+            dmin = d;
+            arg = c;
+          }
+        }
+        changed |= labels[i] != arg;
+        labels[i] = arg;
+        cost += dmin;
+      }
+      if (!changed) break;
+      Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(k, points.cols());
+      std::vector<int> sizes(k, 0);
+      for (int i = 0; i < n; ++i) {
+        sums.row(labels[i]) += points.row(i);
+        ++sizes[labels[i]];
+      }
+      for (int c = 0; c < k; ++c)
+        if (sizes[c] > 0) centres.row(c) = sums.row(c) / sizes[c];
+    }
+    if (cost < best) {
+      best = cost;
+      best_labels = labels;
+    }
+  }
+  if (inertia) *inertia = best;
+  return best_labels;
+}
+
+namespace {
+
+// Relabels clusters 0..k-1 in order of their smallest marker, dropping empty ones.
+std::vector<std::vector<int>> Groups(const std::vector<int>& labels) {
+  std::vector<std::vector<int>> groups;
+  std::vector<int> map(labels.size() + 1, -1);
+  for (size_t i = 0; i < labels.size(); ++i) {
+    if (map[labels[i]] < 0) {
+      map[labels[i]] = static_cast<int>(groups.size());
+      groups.emplace_back();
+    }
+    groups[map[labels[i]]].push_back(static_cast<int>(i));
+  }
+  return groups;
+}
+
+// Largest std between `m` and the other members of `group`.
+double WorstStd(const Eigen::MatrixXd& s, const std::vector<int>& group, int m) {
+  double w = 0;
+  for (int j : group)
+    if (j != m) w = std::max(w, s(m, j));
+  return w;
+}
+
+double Rigidity(const Eigen::MatrixXd& s, const std::vector<std::vector<int>>& groups) {
+  double w = 0;
+  for (const auto& g : groups)
+    for (int m : g) w = std::max(w, WorstStd(s, g, m));
+  return w;
+}
+
+// Local search after k-means: move a marker to the cluster where its worst distance std is
+// smallest, while that lowers it. k-means minimises a sum of squares; what the skeleton needs
+// is that no bone holds a pair of markers that move relative to each other.
+void Refine(const Eigen::MatrixXd& s, std::vector<std::vector<int>>* groups) {
+  for (int pass = 0; pass < 10; ++pass) {
+    bool moved = false;
+    for (size_t g = 0; g < groups->size(); ++g) {
+      auto& from = (*groups)[g];
+      for (size_t idx = 0; idx < from.size() && from.size() > 1; ++idx) {
+        const int m = from[idx];
+        const double here = WorstStd(s, from, m);
+        size_t best = g;
+        double best_w = here;
+        for (size_t h = 0; h < groups->size(); ++h) {
+          if (h == g) continue;
+          const double w = WorstStd(s, (*groups)[h], m);
+          if (w < best_w - 1e-6) {
+            best_w = w;
+            best = h;
+          }
+        }
+        if (best == g) continue;
+        from.erase(from.begin() + idx);
+        (*groups)[best].push_back(m);
+        moved = true;
+        --idx;
+      }
+    }
+    if (!moved) break;
+  }
+  for (auto& g : *groups) std::sort(g.begin(), g.end());
+  std::sort(groups->begin(), groups->end());
+}
+
+}  // namespace
+
+Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
+                                      const MarkerClusteringOptions& options,
+                                      MarkerClusteringSummary* summary) {
+  MarkerClusteringSummary local;
+  MarkerClusteringSummary& sum = summary ? *summary : local;
+  sum = MarkerClusteringSummary{};
+  const int n = static_cast<int>(variation.stddev.rows());
+  if (n == 0) return FailedPrecondition("no markers to cluster");
+  const Eigen::MatrixXd& s = variation.stddev;
+
+  // Embedding scale from the data: a few times the typical nearest-neighbour variation (the
+  // noise and soft-tissue level of markers that share a bone).
+  std::vector<double> nearest;
+  for (int i = 0; i < n; ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < n; ++j)
+      if (j != i) best = std::min(best, s(i, j));
+    if (std::isfinite(best)) nearest.push_back(best);
+  }
+  double scale = 0.01;
+  if (!nearest.empty()) {
+    std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
+    scale = std::clamp(4 * nearest[nearest.size() / 2], 0.003, 0.02);
+  }
+  sum.embedding_scale_m = scale;
+  Eigen::MatrixXd embedding(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      embedding(i, j) = std::isfinite(s(i, j)) ? 1.0 - std::exp(-s(i, j) / scale) : 1.0;
+
+  std::vector<std::vector<std::vector<int>>> by_k(n + 1);
+  sum.rigidity_by_k.assign(n, 0);
+  for (int k = 1; k <= n; ++k) {
+    std::vector<int> labels =
+        KMeansPlusPlus(embedding, k, options.restarts, options.seed + k, nullptr);
+    auto groups = Groups(labels);
+    Refine(s, &groups);
+    by_k[k] = std::move(groups);
+    sum.rigidity_by_k[k - 1] = Rigidity(s, by_k[k]);
+    // Once every cluster is rigid at the noise level more clusters cannot help.
+    if (sum.rigidity_by_k[k - 1] < 1e-9) {
+      sum.rigidity_by_k.resize(k);
+      break;
+    }
+  }
+  const int kmax = static_cast<int>(sum.rigidity_by_k.size());
+  int chosen = -1;
+  if (options.rigidity_threshold_m > 0) {
+    for (int k = 1; k <= kmax && chosen < 0; ++k)
+      if (sum.rigidity_by_k[k - 1] <= options.rigidity_threshold_m) chosen = k;
+  } else {
+    // The sharpest relative drop of rigidity into the rigid range.
+    double best_drop = options.min_rigidity_drop;
+    double running = std::numeric_limits<double>::infinity();
+    for (int k = 1; k <= kmax; ++k) {
+      const double w = sum.rigidity_by_k[k - 1];
+      if (k > 1 && w <= options.max_rigid_std_m) {
+        const double drop = std::max(running, options.noise_floor_m) / std::max(w, options.noise_floor_m);
+        if (drop > best_drop) {
+          best_drop = drop;
+          chosen = k;
+        }
+      }
+      running = std::min(running, w);
+    }
+    if (chosen < 0)
+      for (int k = 1; k <= kmax && chosen < 0; ++k)
+        if (sum.rigidity_by_k[k - 1] <= options.max_rigid_std_m) chosen = k;
+  }
+  if (chosen < 0) {
+    chosen = kmax;
+    sum.warnings.push_back("no clustering keeps the markers of every bone rigid (best: " +
+                           std::to_string(sum.rigidity_by_k.back() * 1000) +
+                           " mm distance std); using one marker per bone");
+  }
+  MarkerClusters out;
+  out.markers_of_bone = by_k[chosen];
+  out.bone_of_marker.assign(n, -1);
+  for (int b = 0; b < out.bone_count(); ++b)
+    for (int m : out.markers_of_bone[b]) out.bone_of_marker[m] = b;
+  sum.bones = out.bone_count();
+  sum.max_intra_std_m = sum.rigidity_by_k[chosen - 1];
+  sum.min_inter_std_m = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      if (out.bone_of_marker[i] != out.bone_of_marker[j])
+        sum.min_inter_std_m = std::min(sum.min_inter_std_m, s(i, j));
+  if (sum.min_inter_std_m < 2 * sum.max_intra_std_m)
+    sum.warnings.push_back("bones are poorly separated: two markers on different bones keep "
+                           "their distance within " +
+                           std::to_string(sum.min_inter_std_m * 1000) +
+                           " mm std (a joint that barely moved?)");
+  return out;
+}
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,84 @@
+// Step 2 of skeleton calibration (paper section 4): group the labelled markers into bones.
+//
+// Markers fixed to one bone keep their mutual distances while the body moves; markers on
+// different bones do not. The distance-variation matrix (standard deviation over the sequence of
+// every pairwise distance) holds that structure. Each marker is embedded by its row of that
+// matrix, squashed as 1 - exp(-std / scale) so that the few large variations do not dominate, and
+// the rows are clustered with k-means++ (Arthur & Vassilvitskii 2007; the paper prefers it to the
+// spectral clustering of Kirk et al. 2005). Because the rows hold variations, not positions, a
+// wide cluster (chest markers 30 cm apart) and a tight one (three wrist markers) look alike.
+//
+// The number of bones comes from the data: for every k the clustering's rigidity is the largest
+// distance std inside any cluster; it drops sharply at the true k (below it, two bones are fused
+// and their relative motion shows; above it, a rigid bone is split, which gains little). k is the
+// one after the sharpest relative drop among clusterings that are rigid enough.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calibrator/marker_sequence.h"
+#include "services/base/status.h"
+
+namespace mocap::calibrator {
+
+// Pairwise distance statistics over the frames in which both markers were seen.
+struct DistanceVariation {
+  Eigen::MatrixXd mean;     // metres
+  Eigen::MatrixXd stddev;   // metres; +inf where the markers were seen together too rarely
+  Eigen::MatrixXi count;    // frames seen together
+};
+
+DistanceVariation ComputeDistanceVariation(const LabelledSequence& sequence,
+                                           int min_overlap_frames);
+
+struct MarkerClusteringOptions {
+  // Frames two markers must be seen together for their distance variation to count.
+  int min_overlap_frames = 30;
+  // When > 0, the largest distance std allowed inside a bone (metres), instead of choosing k from
+  // the data.
+  double rigidity_threshold_m = 0;
+  // Clusterings with a larger intra-bone std than this are never chosen, metres.
+  double max_rigid_std_m = 0.02;
+  // Rigidity below this counts as this when looking for the drop: the noise level of markers on
+  // one bone (sensor noise and soft tissue), metres.
+  double noise_floor_m = 0.002;
+  // A drop in rigidity must be at least this ratio to mark the true k.
+  double min_rigidity_drop = 1.6;
+  // k-means++ restarts per k; the lowest inertia wins.
+  int restarts = 16;
+  // Seed of the pseudo-random seeding (runs are reproducible).
+  uint64_t seed = 20050620;
+};
+
+struct MarkerClusteringSummary {
+  int bones = 0;
+  // Largest distance std inside a bone and smallest "closest pair" std between two bones (m).
+  double max_intra_std_m = 0;
+  double min_inter_std_m = 0;
+  // Rigidity (largest intra-cluster std, metres) of the best clustering for k = 1, 2, ...
+  std::vector<double> rigidity_by_k;
+  // The scale of the embedding, metres.
+  double embedding_scale_m = 0;
+  std::vector<std::string> warnings;
+};
+
+struct MarkerClusters {
+  // bone_of_marker[m] in 0..bone_count-1.
+  std::vector<int> bone_of_marker;
+  std::vector<std::vector<int>> markers_of_bone;
+  int bone_count() const { return static_cast<int>(markers_of_bone.size()); }
+};
+
+Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
+                                      const MarkerClusteringOptions& options,
+                                      MarkerClusteringSummary* summary);
+
+// k-means++ (seeding by D^2 sampling, then Lloyd iterations) of the rows of `points`; the best of
+// `restarts` runs by inertia. Returns the cluster of every row.
+std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
+                                double* inertia);
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,86 @@
+// Step 1 of skeleton calibration (paper section 4): give every marker one identity over the whole
+// calibration sequence, from nothing but unordered point clouds with gaps and ghosts.
+//
+// Two passes, as the paper describes:
+//  1. Frame-to-frame tracking. Each track predicts its next position with double exponential
+//     smoothing (LaViola 2003; Kirk et al. 2005 use linear prediction) and takes the nearest point
+//     inside a gate; assignments are made greedily in order of increasing distance, so each
+//     accepted pair is the mutual best of what is left. A track that finds no point coasts on its
+//     prediction for a few frames with a growing gate, which bridges short dropouts. The result is
+//     a set of track fragments.
+//  2. Joining fragments after occlusions with the help of the distance-variation structure that
+//     the clustering step also uses: markers on one bone keep their distances, so a fragment b
+//     that starts after fragment a ended and has the same (rigid) distances to a's rigid partners
+//     is the same marker. Fragments that have no rigid partner (a bone with one marker) are joined
+//     when the reappearance is the unambiguous mutual best continuation of a track that ended.
+//  Very short fragments (ghosts, flicker) are discarded, and the marker count is the number of
+//  joined tracks that cover enough of the sequence.
+//
+//   MarkerLabellingSummary summary;
+//   Result<LabelledSequence> labelled = LabelMarkers(clouds, {}, &summary);
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "calibrator/marker_sequence.h"
+#include "services/base/status.h"
+
+namespace mocap::calibrator {
+
+struct MarkerLabellingOptions {
+  // Weight of a new measurement in the double exponential smoother (0..1).
+  double smoothing_alpha = 0.7;
+  // Largest distance between a track's prediction and the point it takes, metres.
+  double gate_m = 0.04;
+  // How much the gate grows per frame a track coasts without a point, metres.
+  double gate_growth_m = 0.005;
+  // Frames a track may coast before its fragment ends.
+  int max_coast_frames = 8;
+  // Fragments shorter than this are ghosts or flicker and are discarded.
+  int min_fragment_frames = 12;
+  // Frames two fragments must share before their distance statistics count.
+  int min_overlap_frames = 10;
+  // Standard deviation of a distance below which two fragments are rigid partners, metres.
+  double rigid_distance_std_m = 0.006;
+  // Largest difference of mean distances to a common rigid partner for a join, metres.
+  double join_tolerance_m = 0.008;
+  // Rigid partners that must agree before two fragments are joined.
+  int min_join_support = 2;
+  // Continuity joins: largest gap bridged, seconds, and the assumed largest speed, m/s.
+  double max_continuity_gap_s = 0.5;
+  double max_speed_m_s = 1.5;
+  // A joined track must cover at least this fraction of the frames to be a marker.
+  double min_coverage = 0.1;
+};
+
+struct MarkerLabellingSummary {
+  int frames = 0;
+  // Points over all frames, and frames with no point at all.
+  long long points = 0;
+  int empty_frames = 0;
+  // Largest number of points in one frame.
+  int max_points_per_frame = 0;
+  // Fragments out of the frame-to-frame tracker, and how many were too short to keep.
+  int fragments = 0;
+  int short_fragments = 0;
+  // Joins made by rigid-partner agreement and by continuity.
+  int rigidity_joins = 0;
+  int continuity_joins = 0;
+  // Joined tracks kept as markers, and tracks dropped for covering too little.
+  int markers = 0;
+  int dropped_tracks = 0;
+  // Fraction of all points that ended up on a marker (the rest: ghosts, dropped tracks).
+  double labelled_point_fraction = 0;
+  // Per marker: fraction of frames in which it was seen.
+  std::vector<double> coverage;
+  std::vector<std::string> warnings;
+};
+
+// Labels `clouds`. Fails (FailedPrecondition) when there are fewer than `min_fragment_frames`
+// frames or no marker could be tracked over enough of the sequence.
+Result<LabelledSequence> LabelMarkers(const PointCloudSequence& clouds,
+                                      const MarkerLabellingOptions& options,
+                                      MarkerLabellingSummary* summary);
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,303 @@
+#include "calibrator/skeleton_calibrator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "calibrator/bone_motion.h"
+
+namespace mocap::calibrator {
+namespace {
+
+void Report(CalibrationProgress progress, void* context, const std::string& step, double f) {
+  if (progress) progress(step, f, context);
+}
+
+// Largest displacement of any marker from its first position: zero for a sequence without
+// motion.
+double LargestMotion(const LabelledSequence& s) {
+  double largest = 0;
+  for (const auto& trajectory : s.positions) {
+    const Eigen::Vector3d* first = nullptr;
+    for (const auto& p : trajectory) {
+      if (!IsPresent(p)) continue;
+      if (!first) first = &p;
+      largest = std::max(largest, (p - *first).norm());
+    }
+  }
+  return largest;
+}
+
+// The value of a trajectory at the frame nearest to `frame` where it is present.
+bool Nearest(const std::vector<Eigen::Vector3d>& t, int frame, Eigen::Vector3d* out) {
+  const int n = static_cast<int>(t.size());
+  for (int d = 0; d < n; ++d)
+    for (int f : {frame - d, frame + d})
+      if (f >= 0 && f < n && IsPresent(t[f])) {
+        *out = t[f];
+        return true;
+      }
+  return false;
+}
+
+// Joint-to-joint distance std over the frames where both joints are known.
+double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
+  double s = 0, s2 = 0;
+  int n = 0;
+  for (size_t f = 0; f < a.size(); ++f)
+    if (IsPresent(a[f]) && IsPresent(b[f])) {
+      const double d = (a[f] - b[f]).norm();
+      s += d;
+      s2 += d * d;
+      ++n;
+    }
+  if (n < 2) return 0;
+  const double m = s / n;
+  return std::sqrt(std::max(0.0, s2 / n - m * m));
+}
+
+// Keeps the joints of the tree whose sample cost is acceptable and the connected component with
+// the most markers; `keep[b]` marks the bones that stay.
+std::vector<JointEstimate> PruneTree(const std::vector<JointEstimate>& joints,
+                                     const std::vector<BoneMotion>& bones, double max_cost,
+                                     std::vector<char>* keep, std::vector<std::string>* warnings) {
+  const int n = static_cast<int>(bones.size());
+  std::vector<JointEstimate> good;
+  for (const auto& j : joints) {
+    if (j.cost_m <= max_cost) {
+      good.push_back(j);
+    } else {
+      warnings->push_back("bones " + std::to_string(j.bone_a) + " and " +
+                          std::to_string(j.bone_b) + " fit no joint (cost " +
+                          std::to_string(j.cost_m * 1000) + " mm): the tree is cut there");
+    }
+  }
+  std::vector<int> component(n, -1);
+  int components = 0;
+  for (int s = 0; s < n; ++s) {
+    if (component[s] >= 0) continue;
+    std::vector<int> stack{s};
+    component[s] = components;
+    while (!stack.empty()) {
+      const int u = stack.back();
+      stack.pop_back();
+      for (const auto& j : good) {
+        const int v = j.bone_a == u ? j.bone_b : (j.bone_b == u ? j.bone_a : -1);
+        if (v >= 0 && component[v] < 0) {
+          component[v] = components;
+          stack.push_back(v);
+        }
+      }
+    }
+    ++components;
+  }
+  std::vector<size_t> markers(components, 0);
+  for (int b = 0; b < n; ++b) markers[component[b]] += bones[b].markers.size();
+  const int main = static_cast<int>(std::max_element(markers.begin(), markers.end()) -
+                                    markers.begin());
+  keep->assign(n, 0);
+  for (int b = 0; b < n; ++b) (*keep)[b] = component[b] == main;
+  std::vector<JointEstimate> out;
+  for (const auto& j : good)
+    if ((*keep)[j.bone_a]) out.push_back(j);
+  return out;
+}
+
+}  // namespace
+
+Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
+                                              const SkeletonCalibrationOptions& options,
+                                              CalibrationProgress progress, void* context) {
+  const auto started = std::chrono::steady_clock::now();
+  SkeletonCalibration out;
+  SkeletonCalibrationSummary& sum = out.summary;
+  sum.source = clouds.source;
+  const double rate = clouds.rate_hz > 0 ? clouds.rate_hz : 120.0;
+  if (clouds.frame_count() < options.min_duration_s * rate)
+    return FailedPrecondition(clouds.source + ": " + std::to_string(clouds.frame_count()) +
+                              " frames (" + std::to_string(clouds.frame_count() / rate) +
+                              " s) are too few: a calibration needs at least " +
+                              std::to_string(options.min_duration_s) + " s of motion");
+
+  // Step 1: labelling.
+  Report(progress, context, "labelling markers", 0.0);
+  Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &sum.labelling);
+  if (!labelled.ok()) return labelled.status();
+  out.labelled = std::move(labelled.value());
+  const LabelledSequence& seq = out.labelled;
+  const double motion = LargestMotion(seq);
+  if (motion < options.min_motion_m)
+    return FailedPrecondition(clouds.source + ": no motion (markers moved at most " +
+                              std::to_string(motion * 1000) +
+                              " mm): the calibration needs the joints moved through their range");
+
+  // Step 2: clustering.
+  Report(progress, context, "clustering markers into bones", 0.25);
+  const DistanceVariation variation =
+      ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
+  if (!clusters.ok()) return clusters.status().WithContext(clouds.source);
+  const int nb = clusters->bone_count();
+  if (nb < 2)
+    return FailedPrecondition(clouds.source + ": all markers move as one rigid body; no joint "
+                              "can be calibrated");
+
+  // Step 3: structure and joints.
+  Report(progress, context, "finding the skeleton structure", 0.35);
+  std::vector<BoneMotion> bones;
+  for (const auto& markers : clusters->markers_of_bone)
+    bones.push_back(EstimateBoneMotion(seq, markers));
+  SkeletonStructure structure = FindStructure(seq, bones, options.joints);
+  std::vector<char> keep;
+  std::vector<JointEstimate> tree =
+      PruneTree(structure.joints, bones, options.max_joint_cost_m, &keep, &sum.warnings);
+  if (tree.empty())
+    return FailedPrecondition(clouds.source + ": no two bones share a joint (joint costs above " +
+                              std::to_string(options.max_joint_cost_m * 1000) + " mm)");
+  Report(progress, context, "solving joint centres over all frames", 0.45);
+  std::vector<JointEstimate> solved;
+  for (size_t j = 0; j < tree.size(); ++j) {
+    solved.push_back(SolveJointAllFrames(seq, bones[tree[j].bone_a], bones[tree[j].bone_b],
+                                         options.joints, tree[j]));
+    sum.sample_costs.push_back(tree[j].cost_m);
+    Report(progress, context, "solving joint centres over all frames",
+           0.45 + 0.4 * (j + 1) / tree.size());
+  }
+
+  // Bones kept, renumbered 0..k-1.
+  std::vector<int> new_index(nb, -1);
+  std::vector<std::vector<int>> markers_of_bone;
+  for (int b = 0; b < nb; ++b)
+    if (keep[b]) {
+      new_index[b] = static_cast<int>(markers_of_bone.size());
+      markers_of_bone.push_back(clusters->markers_of_bone[b]);
+    } else {
+      for (int m : clusters->markers_of_bone[b]) sum.unused_markers.push_back(m);
+    }
+  const int k = static_cast<int>(markers_of_bone.size());
+
+  // Step 5 first (the tree's root decides the bone frames): geometry at the rest frame.
+  const int rest = ChooseRestFrame(seq);
+  TreeGeometry geometry;
+  geometry.markers_at_rest.resize(k);
+  std::vector<Eigen::Vector3d> all_rest;
+  for (int b = 0; b < k; ++b)
+    for (int m : markers_of_bone[b]) {
+      Eigen::Vector3d p;
+      if (Nearest(seq.positions[m], rest, &p)) {
+        geometry.markers_at_rest[b].push_back(p);
+        all_rest.push_back(p);
+      }
+    }
+  for (const auto& j : solved) {
+    geometry.joints.push_back({new_index[j.bone_a], new_index[j.bone_b]});
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    if (!Nearest(j.world, rest, &p)) sum.warnings.push_back("a joint is never determined");
+    geometry.joint_at_rest.push_back(p);
+  }
+  double size = 0;
+  for (size_t a = 0; a < all_rest.size(); ++a)
+    for (size_t b = a + 1; b < all_rest.size(); ++b)
+      size = std::max(size, (all_rest[a] - all_rest[b]).norm());
+  geometry.size_m = size > 0.3 ? size : 1.7;
+  Report(progress, context, "naming bones", 0.87);
+  if (options.use_template) {
+    sum.naming = MatchHumanoidTemplate(k, geometry);
+  } else {
+    sum.naming = TemplateMatch{};
+    for (int b = 0; b < k; ++b) sum.naming.names.push_back("bone_" + std::to_string(b));
+    sum.naming.root = CentralBone(k, geometry);
+  }
+
+  // Root the tree.
+  BoneTree bt;
+  bt.parent.assign(k, -1);
+  bt.joint_of.assign(k, -1);
+  bt.names = sum.naming.names;
+  std::vector<char> seen(k, 0);
+  bt.order.push_back(sum.naming.root);
+  seen[sum.naming.root] = 1;
+  for (size_t q = 0; q < bt.order.size(); ++q) {
+    const int u = bt.order[q];
+    // Children in name order so that the file is stable.
+    std::vector<std::pair<std::string, std::pair<int, int>>> kids;
+    for (size_t j = 0; j < geometry.joints.size(); ++j) {
+      const auto [a, b] = geometry.joints[j];
+      const int v = a == u ? b : (b == u ? a : -1);
+      if (v >= 0 && !seen[v]) kids.push_back({bt.names[v], {v, static_cast<int>(j)}});
+    }
+    std::sort(kids.begin(), kids.end());
+    for (const auto& [name, vj] : kids) {
+      seen[vj.first] = 1;
+      bt.parent[vj.first] = u;
+      bt.joint_of[vj.first] = vj.second;
+      bt.order.push_back(vj.first);
+    }
+  }
+  std::vector<std::vector<Eigen::Vector3d>> joint_world;
+  for (const auto& j : solved) joint_world.push_back(j.world);
+
+  // Step 4: parameters.
+  Report(progress, context, "computing skeleton parameters", 0.9);
+  SkeletonParametersOptions parameters = options.parameters;
+  Result<model::Skeleton> skeleton =
+      BuildSkeleton(seq, markers_of_bone, bt, joint_world, parameters, &sum.parameters,
+                    &out.model_marker_of);
+  if (!skeleton.ok()) return skeleton.status().WithContext(clouds.source);
+  out.skeleton = std::move(skeleton.value());
+
+  out.bone_of_marker.assign(seq.marker_count(), -1);
+  for (int b = 0; b < k; ++b)
+    for (int m : markers_of_bone[b]) out.bone_of_marker[m] = out.skeleton.FindBone(bt.names[b]);
+  double cost = 0, inconsistency = 0;
+  int lengths = 0;
+  for (int b : bt.order) {
+    if (bt.parent[b] < 0) continue;
+    const JointEstimate& j = solved[bt.joint_of[b]];
+    out.joints.push_back({bt.names[b], bt.names[bt.parent[b]], j.world, j.cost_m});
+    cost += j.cost_m;
+    const int p = bt.parent[b];
+    if (bt.parent[p] >= 0) {
+      inconsistency += LengthStd(j.world, solved[bt.joint_of[p]].world);
+      ++lengths;
+    }
+  }
+  sum.joint_cost_m = out.joints.empty() ? 0 : cost / out.joints.size();
+  sum.length_inconsistency_m = lengths ? inconsistency / lengths : 0;
+  sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +
+              5.0 * sum.unused_markers.size();
+  // Collect the warnings of every step.
+  for (const auto* w : {&sum.labelling.warnings, &sum.clustering.warnings,
+                        &sum.parameters.warnings})
+    sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
+  if (!sum.unused_markers.empty())
+    sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +
+                           " markers are on no bone of the skeleton");
+  if (!sum.naming.matched && options.use_template)
+    sum.warnings.push_back("bones not named after the humanoid template: " +
+                           (sum.naming.notes.empty() ? std::string() : sum.naming.notes.back()));
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  Report(progress, context, "done", 1.0);
+  return out;
+}
+
+MultiCalibration CalibrateBest(const std::vector<PointCloudSequence>& sequences,
+                               const SkeletonCalibrationOptions& options, int choose,
+                               CalibrationProgress progress, void* context) {
+  MultiCalibration out;
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < sequences.size(); ++i) {
+    out.results.push_back(CalibrateSkeleton(sequences[i], options, progress, context));
+    const auto& r = out.results.back();
+    if (r.ok() && r->summary.score < best) {
+      best = r->summary.score;
+      out.chosen = static_cast<int>(i);
+    }
+  }
+  if (choose >= 0 && choose < static_cast<int>(sequences.size()) && out.results[choose].ok())
+    out.chosen = choose;
+  return out;
+}
+
+}  // namespace mocap::calibrator

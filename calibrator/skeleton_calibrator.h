@@ -1,0 +1,103 @@
+// Skeleton calibration from a free "gym motion" (paper section 4; Kirk, O'Brien & Forsyth 2005):
+// from nothing but unlabelled 3D marker positions of a person moving their joints, a labelled
+// skeleton model the tracker can follow. No hand measurements, no predefined marker positions,
+// any articulated structure.
+//
+//   SkeletonCalibrator::Options options;
+//   Result<SkeletonCalibration> calibration = CalibrateSkeleton(clouds, options);
+//   if (!calibration.ok()) return calibration.status();
+//   model::WriteSkeleton("actor.skeleton.json", calibration->skeleton);
+//
+// Steps: marker labelling (marker_labelling.h), clustering into bones (marker_clustering.h),
+// structure and joints (joint_estimation.h), skeleton parameters (skeleton_parameters.h), naming
+// and root (template_matching.h). With several sequences, each is calibrated and the one with the
+// lowest score (joint cost plus bone-length inconsistency) is chosen (CalibrateBest).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "calibrator/joint_estimation.h"
+#include "calibrator/marker_clustering.h"
+#include "calibrator/marker_labelling.h"
+#include "calibrator/marker_sequence.h"
+#include "calibrator/skeleton_parameters.h"
+#include "calibrator/template_matching.h"
+#include "services/base/status.h"
+#include "services/model/skeleton.h"
+
+namespace mocap::calibrator {
+
+struct SkeletonCalibrationOptions {
+  MarkerLabellingOptions labelling;
+  MarkerClusteringOptions clustering;
+  JointEstimationOptions joints;
+  SkeletonParametersOptions parameters;
+  // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
+  // left out (a ghost track, a loose marker), metres RMS.
+  double max_joint_cost_m = 0.025;
+  // Fewer frames than this is an error, seconds of motion.
+  double min_duration_s = 2.0;
+  // Largest marker displacement below which the sequence has no motion, metres.
+  double min_motion_m = 0.05;
+  // Whether to name the bones after the humanoid template (false: generic names).
+  bool use_template = true;
+};
+
+// The joint moving one output bone (named after it), over the sequence.
+struct JointTrajectory {
+  std::string bone;
+  std::string parent;
+  std::vector<Eigen::Vector3d> world;  // per frame; MissingPoint() where undetermined
+  double cost_m = 0;                   // RMS residual of the all-frame solve
+};
+
+struct SkeletonCalibrationSummary {
+  std::string source;
+  MarkerLabellingSummary labelling;
+  MarkerClusteringSummary clustering;
+  SkeletonParametersSummary parameters;
+  TemplateMatch naming;
+  // Joint costs of the structure search (sample frames), metres, per tree edge.
+  std::vector<double> sample_costs;
+  // Mean all-frame joint cost (metres) and mean std of the joint-to-joint distances (metres).
+  double joint_cost_m = 0;
+  double length_inconsistency_m = 0;
+  // The score used to choose among sequences (lower is better), millimetres.
+  double score = 0;
+  // Labelled markers that no bone of the skeleton uses.
+  std::vector<int> unused_markers;
+  double seconds = 0;
+  std::vector<std::string> warnings;
+};
+
+struct SkeletonCalibration {
+  model::Skeleton skeleton;
+  SkeletonCalibrationSummary summary;
+  LabelledSequence labelled;
+  // Per labelled marker: output bone index and model marker name ("" and -1 when unused).
+  std::vector<int> bone_of_marker;
+  std::vector<std::string> model_marker_of;
+  std::vector<JointTrajectory> joints;
+};
+
+// Progress callback: a step name and a fraction 0..1 of the whole calibration.
+using CalibrationProgress = void (*)(const std::string& step, double fraction, void* context);
+
+Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
+                                              const SkeletonCalibrationOptions& options,
+                                              CalibrationProgress progress = nullptr,
+                                              void* progress_context = nullptr);
+
+// Calibrates every sequence; `chosen` receives the index of the best (or `choose` when >= 0).
+// Failed sequences keep their Status; the call fails only when every sequence failed.
+struct MultiCalibration {
+  std::vector<Result<SkeletonCalibration>> results;
+  int chosen = -1;
+};
+MultiCalibration CalibrateBest(const std::vector<PointCloudSequence>& sequences,
+                               const SkeletonCalibrationOptions& options, int choose = -1,
+                               CalibrationProgress progress = nullptr,
+                               void* progress_context = nullptr);
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,299 @@
+#include "calibrator/template_matching.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <tuple>
+
+#include "services/model/humanoid_template.h"
+
+namespace mocap::calibrator {
+namespace {
+
+constexpr double kImpossible = -1e18;
+constexpr double kSkipPenalty = 0.6;
+constexpr double kLengthWeight = 1.0;
+constexpr double kRootDepthPenalty = 0.4;
+
+struct Template {
+  int n = 0;
+  std::vector<int> parent, depth;
+  std::vector<std::vector<int>> children;
+  std::vector<double> fraction;
+  Template() {
+    n = static_cast<int>(model::kHumanoidTemplate.size());
+    parent.assign(n, -1);
+    depth.assign(n, 0);
+    children.resize(n);
+    fraction.resize(n);
+    for (int i = 0; i < n; ++i) {
+      const auto& b = model::kHumanoidTemplate[i];
+      fraction[i] = b.offset_fraction;
+      if (!b.parent.empty()) {
+        parent[i] = model::HumanoidTemplateIndex(b.parent);
+        children[parent[i]].push_back(i);
+        depth[i] = depth[parent[i]] + 1;
+      }
+    }
+  }
+  // Template nodes in the subtree of t (including t).
+  void Subtree(int t, std::vector<int>* out) const {
+    out->push_back(t);
+    for (int c : children[t]) Subtree(c, out);
+  }
+  // Sum of offset fractions from ancestor a (exclusive) down to t (inclusive).
+  double PathFraction(int a, int t) const {
+    double s = 0;
+    for (int x = t; x != a && x >= 0; x = parent[x]) s += fraction[x];
+    return s;
+  }
+};
+
+class Matcher {
+ public:
+  Matcher(int n, const TreeGeometry& g) : n_(n), g_(g), adjacency_(n) {
+    for (size_t j = 0; j < g.joints.size(); ++j) {
+      adjacency_[g.joints[j].first].push_back({g.joints[j].second, static_cast<int>(j)});
+      adjacency_[g.joints[j].second].push_back({g.joints[j].first, static_cast<int>(j)});
+    }
+  }
+
+  // Best score of mapping the subtree of u (entered from `from` through joint `via`) with u -> t.
+  double Best(int u, int from, int via, int t) {
+    const auto key = std::make_tuple(u, from, t);
+    if (auto it = memo_.find(key); it != memo_.end()) return it->second.score;
+    Entry entry;
+    std::vector<std::pair<int, int>> kids;  // (child, joint)
+    for (const auto& [v, j] : adjacency_[u])
+      if (v != from) kids.push_back({v, j});
+    const auto& branches = tpl_.children[t];
+    if (kids.size() > branches.size()) {
+      memo_[key] = entry;
+      return kImpossible;
+    }
+    // value[c][b]: best score of child c placed in branch b, and where.
+    std::vector<std::vector<double>> value(kids.size(), std::vector<double>(branches.size()));
+    std::vector<std::vector<int>> where(kids.size(), std::vector<int>(branches.size(), -1));
+    for (size_t c = 0; c < kids.size(); ++c)
+      for (size_t b = 0; b < branches.size(); ++b) {
+        std::vector<int> nodes;
+        tpl_.Subtree(branches[b], &nodes);
+        value[c][b] = kImpossible;
+        for (int tt : nodes) {
+          const double sub = Best(kids[c].first, u, kids[c].second, tt);
+          if (sub <= kImpossible / 2) continue;
+          const double v = sub - kSkipPenalty * (tpl_.depth[tt] - tpl_.depth[t] - 1) +
+                           LengthTerm(via, kids[c].second, t, tt);
+          if (v > value[c][b]) {
+            value[c][b] = v;
+            where[c][b] = tt;
+          }
+        }
+      }
+    // Injective assignment of children to branches (at most 3 of each: brute force).
+    std::vector<int> perm(branches.size());
+    for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);
+    double best = kImpossible;
+    std::vector<int> best_assign;
+    std::sort(perm.begin(), perm.end());
+    do {
+      double s = 1.0;
+      for (size_t c = 0; c < kids.size() && s > kImpossible / 2; ++c) {
+        const double v = value[c][perm[c]];
+        s = v <= kImpossible / 2 ? kImpossible : s + v;
+      }
+      if (s > best + 1e-12) {
+        best = s;
+        best_assign.assign(kids.size(), -1);
+        for (size_t c = 0; c < kids.size(); ++c) best_assign[c] = where[c][perm[c]];
+      }
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    entry.score = best;
+    entry.kids = kids;
+    entry.assign = best_assign;
+    memo_[key] = entry;
+    return best;
+  }
+
+  void Collect(int u, int from, int t, std::vector<int>* mapping) {
+    (*mapping)[u] = t;
+    const Entry& e = memo_.at(std::make_tuple(u, from, t));
+    for (size_t c = 0; c < e.kids.size(); ++c) Collect(e.kids[c].first, u, e.assign[c], mapping);
+  }
+
+  const Template& tpl() const { return tpl_; }
+
+ private:
+  struct Entry {
+    double score = kImpossible;
+    std::vector<std::pair<int, int>> kids;
+    std::vector<int> assign;
+  };
+
+  // Calibrated length of the bone between joints `in` and `out` against the template path.
+  double LengthTerm(int in, int out, int t_from, int t_to) const {
+    if (in < 0) return 0;
+    const double d = (g_.joint_at_rest[out] - g_.joint_at_rest[in]).norm();
+    const double expected = tpl_.PathFraction(t_from, t_to) * g_.size_m;
+    if (d <= 1e-4 || expected <= 1e-4) return -kLengthWeight;
+    const double r = std::log(d / expected);
+    return -kLengthWeight * r * r;
+  }
+
+  int n_;
+  const TreeGeometry& g_;
+  std::vector<std::vector<std::pair<int, int>>> adjacency_;
+  Template tpl_;
+  std::map<std::tuple<int, int, int>, Entry> memo_;
+};
+
+Eigen::Vector3d Centroid(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : points) c += p;
+  return points.empty() ? c : Eigen::Vector3d(c / points.size());
+}
+
+bool StartsWith(std::string_view s, std::string_view p) { return s.substr(0, p.size()) == p; }
+
+// Swaps Left/Right names where the geometry says the matcher picked the mirror image.
+void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
+                   std::vector<std::string>* notes) {
+  const int n = static_cast<int>(names->size());
+  auto find = [&](const std::string& name) {
+    for (int i = 0; i < n; ++i)
+      if ((*names)[i] == name) return i;
+    return -1;
+  };
+  auto centroid_of = [&](int b) { return Centroid(g.markers_at_rest[b]); };
+  const int hips = find("Hips");
+  int top = -1;
+  for (const char* name : {"Head", "Neck", "Chest", "Spine"})
+    if (top < 0) top = find(name);
+  if (hips < 0 || top < 0) {
+    notes->push_back("left/right: no Hips-to-head axis; sides kept as matched");
+    return;
+  }
+  const Eigen::Vector3d up = (centroid_of(top) - centroid_of(hips)).normalized();
+  // Forward: from each ankle to the foot marker farthest from it.
+  Eigen::Vector3d forward = Eigen::Vector3d::Zero();
+  for (const char* side : {"Left", "Right"}) {
+    const int foot = find(std::string(side) + "Foot");
+    if (foot < 0) continue;
+    int ankle = -1;
+    for (size_t j = 0; j < g.joints.size(); ++j) {
+      const auto [a, b] = g.joints[j];
+      const int other = a == foot ? b : (b == foot ? a : -1);
+      if (other >= 0 && (*names)[other] == std::string(side) + "LowerLeg") ankle = static_cast<int>(j);
+    }
+    if (ankle < 0) continue;
+    std::vector<Eigen::Vector3d> points = g.markers_at_rest[foot];
+    const int toes = find(std::string(side) + "Toes");
+    if (toes >= 0) points.insert(points.end(), g.markers_at_rest[toes].begin(), g.markers_at_rest[toes].end());
+    double far = -1;
+    Eigen::Vector3d tip = Eigen::Vector3d::Zero();
+    for (const auto& p : points)
+      if ((p - g.joint_at_rest[ankle]).norm() > far) {
+        far = (p - g.joint_at_rest[ankle]).norm();
+        tip = p;
+      }
+    if (far > 0) forward += tip - g.joint_at_rest[ankle];
+  }
+  forward -= forward.dot(up) * up;
+  if (forward.norm() < 0.02) {
+    notes->push_back("left/right: no feet to tell the facing direction; sides kept as matched");
+    return;
+  }
+  const Eigen::Vector3d left = up.cross(forward.normalized());
+  for (const char* limb : {"UpperLeg", "UpperArm", "Shoulder", "LowerLeg", "LowerArm"}) {
+    const int l = find(std::string("Left") + limb), r = find(std::string("Right") + limb);
+    if (l < 0 || r < 0) continue;
+    const double side = (centroid_of(l) - centroid_of(r)).dot(left);
+    if (side >= 0) return;  // the first pair found decides for the whole body (one handedness)
+    for (auto& name : *names) {
+      if (StartsWith(name, "Left")) name = "Right" + name.substr(4);
+      else if (StartsWith(name, "Right")) name = "Left" + name.substr(5);
+    }
+    return;
+  }
+}
+
+}  // namespace
+
+int CentralBone(int n, const TreeGeometry& g) {
+  std::vector<std::vector<int>> adjacency(n);
+  for (const auto& [a, b] : g.joints) {
+    adjacency[a].push_back(b);
+    adjacency[b].push_back(a);
+  }
+  int best = 0, best_ecc = std::numeric_limits<int>::max();
+  size_t best_markers = 0;
+  for (int s = 0; s < n; ++s) {
+    std::vector<int> dist(n, -1);
+    std::vector<int> queue{s};
+    dist[s] = 0;
+    int ecc = 0;
+    for (size_t q = 0; q < queue.size(); ++q)
+      for (int v : adjacency[queue[q]])
+        if (dist[v] < 0) {
+          dist[v] = dist[queue[q]] + 1;
+          ecc = std::max(ecc, dist[v]);
+          queue.push_back(v);
+        }
+    const size_t markers = g.markers_at_rest[s].size();
+    if (ecc < best_ecc || (ecc == best_ecc && markers > best_markers)) {
+      best = s;
+      best_ecc = ecc;
+      best_markers = markers;
+    }
+  }
+  return best;
+}
+
+TemplateMatch MatchHumanoidTemplate(int n, const TreeGeometry& g) {
+  TemplateMatch out;
+  auto generic = [&](const std::string& why) {
+    out.matched = false;
+    out.names.clear();
+    for (int i = 0; i < n; ++i) out.names.push_back("bone_" + std::to_string(i));
+    out.root = CentralBone(n, g);
+    out.notes.push_back(why);
+    return out;
+  };
+  std::vector<int> degree(n, 0);
+  for (const auto& [a, b] : g.joints) {
+    ++degree[a];
+    ++degree[b];
+  }
+  if (n < 4 || *std::max_element(degree.begin(), degree.end()) < 3)
+    return generic("no branching bone: the structure is too ambiguous to name");
+  Matcher matcher(n, g);
+  double best = kImpossible;
+  int best_root = -1, best_t = -1;
+  for (int u = 0; u < n; ++u)
+    for (int t = 0; t < matcher.tpl().n; ++t) {
+      const double s = matcher.Best(u, -1, -1, t) - kRootDepthPenalty * matcher.tpl().depth[t];
+      if (s > best) {
+        best = s;
+        best_root = u;
+        best_t = t;
+      }
+    }
+  if (best_root < 0) return generic("the structure does not fit the humanoid template");
+  std::vector<int> mapping(n, -1);
+  matcher.Collect(best_root, -1, best_t, &mapping);
+  out.matched = true;
+  out.root = best_root;
+  std::vector<char> used(model::kHumanoidTemplate.size(), 0);
+  for (int i = 0; i < n; ++i) {
+    out.names.push_back(std::string(model::kHumanoidTemplate[mapping[i]].name));
+    used[mapping[i]] = 1;
+  }
+  for (size_t t = 0; t < used.size(); ++t)
+    if (!used[t]) out.missing.push_back(std::string(model::kHumanoidTemplate[t].name));
+  FixHandedness(g, &out.names, &out.notes);
+  return out;
+}
+
+}  // namespace mocap::calibrator

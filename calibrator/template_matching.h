@@ -1,0 +1,50 @@
+// Step 5 of skeleton calibration: name the calibrated bones after the humanoid template
+// (model::kHumanoidTemplate) and pick the root.
+//
+// The calibrated tree is matched to the template as a topological minor: every calibrated bone
+// maps to a distinct template bone, every calibrated joint to a template path (bones without
+// markers, e.g. no Spine markers, are skipped at a small cost), and the children of a bone go to
+// distinct branches. Among the structural matches a soft length term (joint-to-joint distance
+// against the template's proportions times the actor's size, taken from the T-pose extent)
+// separates arms from legs and neck from spine. Left and right are symmetric in the template; they
+// are told apart by handedness from the rest pose: up points from the Hips to the head end of the
+// spine, forward along the feet (ankle to toe), and left = up x forward. Nothing is assumed about
+// the world's up axis or the actor's facing.
+//
+// A structure without a branching bone, or one that does not fit the template, keeps generic
+// names (`bone_<n>`) with the most central bone as the root.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace mocap::calibrator {
+
+struct TreeGeometry {
+  // Undirected joints (bone a, bone b) and each joint's centre in the rest frame (world).
+  std::vector<std::pair<int, int>> joints;
+  std::vector<Eigen::Vector3d> joint_at_rest;
+  // Per bone: the markers' positions in the rest frame (world), possibly empty.
+  std::vector<std::vector<Eigen::Vector3d>> markers_at_rest;
+  // Size of the actor (largest extent of the markers in the rest frame), metres.
+  double size_m = 1.7;
+};
+
+struct TemplateMatch {
+  bool matched = false;
+  std::vector<std::string> names;  // per bone
+  int root = 0;
+  // Template bones that no calibrated bone maps to.
+  std::vector<std::string> missing;
+  // Why the template did not match, or which side decision was uncertain.
+  std::vector<std::string> notes;
+};
+
+// Names the bones of the tree (all bones must be connected by `geometry.joints`).
+TemplateMatch MatchHumanoidTemplate(int bone_count, const TreeGeometry& geometry);
+
+// The bone minimising the largest hop count to any other bone (ties: more markers).
+int CentralBone(int bone_count, const TreeGeometry& geometry);
+
+}  // namespace mocap::calibrator

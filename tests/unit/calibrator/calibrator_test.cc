@@ -1,0 +1,253 @@
+// Skeleton calibration against exact truth: a hand-built humanoid moved by forward kinematics
+// (synthetic_gym.h), points shuffled every frame, with noise, dropouts and ghosts.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "calibrator/skeleton_calibrator.h"
+#include "tests/unit/calibrator/synthetic_gym.h"
+
+namespace mocap::calibrator {
+namespace {
+
+using testing::GymOptions;
+using testing::GymSequence;
+using testing::MakeGymSequence;
+
+// Truth marker of every labelled marker, by majority over the frames (-1: ghost).
+std::vector<int> TruthOfLabelled(const GymSequence& gym, const LabelledSequence& labelled,
+                                 double* purity) {
+  std::vector<int> truth(labelled.marker_count(), -1);
+  long long agree = 0, total = 0;
+  for (int m = 0; m < labelled.marker_count(); ++m) {
+    std::map<int, int> votes;
+    for (int f = 0; f < labelled.frame_count; ++f) {
+      if (!labelled.present(m, f)) continue;
+      const auto& points = gym.clouds.frames[f];
+      for (size_t i = 0; i < points.size(); ++i)
+        if (points[i] == labelled.positions[m][f]) ++votes[gym.labels[f][i]];
+    }
+    int best = -1, count = 0, sum = 0;
+    for (const auto& [label, n] : votes) {
+      sum += n;
+      if (n > count) {
+        count = n;
+        best = label;
+      }
+    }
+    truth[m] = best;
+    agree += count;
+    total += sum;
+  }
+  *purity = total ? static_cast<double>(agree) / total : 0;
+  return truth;
+}
+
+TEST(CalibratorLabelling, FollowsEveryMarkerThroughDropoutsAndGhosts) {
+  GymOptions o;
+  o.ghosts_per_frame = 2;
+  GymSequence gym = MakeGymSequence(o);
+  MarkerLabellingSummary summary;
+  Result<LabelledSequence> labelled = LabelMarkers(gym.clouds, {}, &summary);
+  ASSERT_TRUE(labelled.ok()) << labelled.status().message();
+  EXPECT_EQ(labelled->marker_count(), gym.truth.marker_count());
+  double purity = 0;
+  const std::vector<int> truth = TruthOfLabelled(gym, labelled.value(), &purity);
+  EXPECT_GT(purity, 0.999);
+  std::set<int> distinct(truth.begin(), truth.end());
+  EXPECT_EQ(distinct.size(), truth.size()) << "two tracks ended up as one marker";
+  EXPECT_EQ(distinct.count(-1), 0u) << "a ghost became a marker";
+}
+
+TEST(CalibratorClustering, GroupsMarkersByBone) {
+  GymSequence gym = MakeGymSequence({});
+  Result<LabelledSequence> labelled = LabelMarkers(gym.clouds, {}, nullptr);
+  ASSERT_TRUE(labelled.ok());
+  double purity = 0;
+  const std::vector<int> truth = TruthOfLabelled(gym, labelled.value(), &purity);
+  MarkerClusteringSummary summary;
+  Result<MarkerClusters> clusters =
+      ClusterMarkers(ComputeDistanceVariation(labelled.value(), 30), {}, &summary);
+  ASSERT_TRUE(clusters.ok());
+  EXPECT_EQ(clusters->bone_count(), gym.truth.bone_count());
+  for (const auto& bone : clusters->markers_of_bone) {
+    std::set<int> truth_bones;
+    for (int m : bone) truth_bones.insert(gym.truth.marker(truth[m]).bone);
+    EXPECT_EQ(truth_bones.size(), 1u) << "a cluster mixes bones";
+  }
+}
+
+TEST(CalibratorKMeans, SeparatesWellSpacedGroups) {
+  Eigen::MatrixXd points(9, 2);
+  points << 0, 0, 0.1, 0, 0, 0.1, 5, 5, 5.1, 5, 5, 5.1, -5, 5, -5.1, 5, -5, 5.1;
+  double inertia = 0;
+  const std::vector<int> labels = KMeansPlusPlus(points, 3, 5, 1, &inertia);
+  for (int g = 0; g < 3; ++g) {
+    EXPECT_EQ(labels[3 * g], labels[3 * g + 1]);
+    EXPECT_EQ(labels[3 * g], labels[3 * g + 2]);
+  }
+  EXPECT_NE(labels[0], labels[3]);
+  EXPECT_NE(labels[3], labels[6]);
+  EXPECT_LT(inertia, 0.1);
+}
+
+struct Accuracy {
+  double joint_rms_m = 0;
+  double worst_length_error = 0;
+  int wrong_bone_markers = 0;
+  bool same_tree = false;
+};
+
+Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
+  Accuracy a;
+  const model::Skeleton& s = c.skeleton;
+  // Same tree: every truth bone present by name with the same parent.
+  a.same_tree = s.bone_count() == gym.truth.bone_count();
+  for (int b = 0; b < gym.truth.bone_count() && a.same_tree; ++b) {
+    const int mine = s.FindBone(gym.truth.bone(b).name);
+    if (mine < 0) {
+      a.same_tree = false;
+      break;
+    }
+    const int tp = gym.truth.bone(b).parent, mp = s.bone(mine).parent;
+    a.same_tree = (tp < 0 && mp < 0) ||
+                  (tp >= 0 && mp >= 0 && gym.truth.bone(tp).name == s.bone(mp).name);
+  }
+  double sq = 0;
+  long long n = 0;
+  std::map<std::string, const JointTrajectory*> by_name;
+  for (const auto& j : c.joints) by_name[j.bone] = &j;
+  for (const auto& j : c.joints) {
+    const int tb = gym.truth.FindBone(j.bone);
+    if (tb < 0) continue;
+    for (size_t f = 0; f < j.world.size(); ++f)
+      if (IsPresent(j.world[f])) {
+        sq += (j.world[f] - gym.joints[tb][f]).squaredNorm();
+        ++n;
+      }
+    // Joint-to-joint length against the truth rest offset, where the parent is not the root.
+    const int tp = gym.truth.bone(tb).parent;
+    if (tp >= 0 && gym.truth.bone(tp).parent >= 0) {
+      const double truth = gym.truth.bone(tb).rest_offset.norm();
+      const double mine = model::ToEigen(
+          c.skeleton.ToProto().bones(c.skeleton.FindBone(j.bone)).rest_offset()).norm();
+      a.worst_length_error = std::max(a.worst_length_error, std::abs(mine - truth) / truth);
+    }
+  }
+  a.joint_rms_m = n ? std::sqrt(sq / n) : 1e9;
+  double purity = 0;
+  const std::vector<int> truth = TruthOfLabelled(gym, c.labelled, &purity);
+  for (int m = 0; m < c.labelled.marker_count(); ++m) {
+    const int bone = c.bone_of_marker[m];
+    if (bone < 0 || truth[m] < 0 ||
+        s.bone(bone).name != gym.truth.bone(gym.truth.marker(truth[m]).bone).name)
+      ++a.wrong_bone_markers;
+  }
+  return a;
+}
+
+struct PipelineCase {
+  const char* name;
+  GymOptions options;
+};
+
+class CalibratorPipeline : public ::testing::TestWithParam<PipelineCase> {};
+
+TEST_P(CalibratorPipeline, RecoversTruthSkeleton) {
+  const GymSequence gym = MakeGymSequence(GetParam().options);
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym, c.value());
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.worst_length_error, 0.01);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+  for (const auto& w : c->summary.warnings) ADD_FAILURE() << "unexpected warning: " << w;
+}
+
+GymOptions Case(uint64_t seed, double scale, int per_bone, double ghosts, bool arms,
+                Eigen::Quaterniond world = Eigen::Quaterniond::Identity()) {
+  GymOptions o;
+  o.seed = seed;
+  o.scale = scale;
+  o.markers_per_bone = per_bone;
+  o.ghosts_per_frame = ghosts;
+  o.arms = arms;
+  o.world = world;
+  return o;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Bodies, CalibratorPipeline,
+    ::testing::Values(
+        PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)},
+        PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)},
+        PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
+        PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)},
+        PipelineCase{"WorldYUpFacingAway",
+                     Case(5, 1.0, 0, 1, true,
+                          Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())) *
+                              Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ())))}),
+    [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
+
+TEST(CalibratorKirk, TwoMarkerBonesStillGiveJoints) {
+  const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym, c.value());
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(a.joint_rms_m, 0.005);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+TEST(CalibratorBadInput, TooFewFramesIsAnError) {
+  GymOptions o;
+  o.seconds = 0.5;
+  Result<SkeletonCalibration> c = CalibrateSkeleton(MakeGymSequence(o).clouds, {});
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(c.status().message().find("too few"), std::string::npos) << c.status().message();
+}
+
+TEST(CalibratorBadInput, NoMotionIsAnError) {
+  GymSequence gym = MakeGymSequence({});
+  for (auto& frame : gym.clouds.frames) frame = gym.clouds.frames[0];
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("no motion"), std::string::npos) << c.status().message();
+}
+
+TEST(CalibratorBadInput, EmptyFramesAreAnError) {
+  PointCloudSequence clouds;
+  clouds.source = "empty.c3d";
+  clouds.frames.assign(1000, {});
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds, {});
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("empty.c3d"), std::string::npos);
+}
+
+TEST(CalibratorBadInput, MarkerNeverSeenIsWarned) {
+  GymSequence gym = MakeGymSequence({});
+  gym.clouds.declared_points += 1;  // a slot that never holds a point
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
+  ASSERT_TRUE(c.ok());
+  bool warned = false;
+  for (const auto& w : c->summary.warnings) warned |= w.find("never") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+TEST(CalibratorMulti, PicksTheCleanerSequence) {
+  GymOptions noisy;
+  noisy.noise_m = 0.004;
+  noisy.seed = 9;
+  std::vector<PointCloudSequence> sequences = {MakeGymSequence(noisy).clouds,
+                                               MakeGymSequence({}).clouds};
+  MultiCalibration multi = CalibrateBest(sequences, {});
+  ASSERT_EQ(multi.results.size(), 2u);
+  EXPECT_EQ(multi.chosen, 1);
+  EXPECT_EQ(CalibrateBest(sequences, {}, 0).chosen, 0);
+}
+
+}  // namespace
+}  // namespace mocap::calibrator

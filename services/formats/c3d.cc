@@ -41,6 +41,13 @@ Eigen::Vector3d C3dFile::PositionMetres(int frame, int index) const {
   return Eigen::Vector3d(p.x, p.y, p.z) * MetresPerUnit();
 }
 
+std::vector<std::optional<Eigen::Vector3d>> C3dFile::FrameMetres(int frame) const {
+  std::vector<std::optional<Eigen::Vector3d>> cloud(point_count);
+  for (int i = 0; i < point_count; ++i)
+    if (IsValid(frame, i)) cloud[i] = PositionMetres(frame, i);
+  return cloud;
+}
+
 int C3dFile::FindLabel(std::string_view label) const {
   for (size_t i = 0; i < labels.size(); ++i)
     if (labels[i] == label) return static_cast<int>(i);

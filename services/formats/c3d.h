@@ -24,6 +24,7 @@
 //   for (int f = 0; f < c3d->frame_count; ++f)
 //     for (int i = 0; i < c3d->point_count; ++i)
 //       if (c3d->IsValid(f, i)) Use(c3d->PositionMetres(f, i));
+//   // or, per frame: std::vector<std::optional<Eigen::Vector3d>> cloud = c3d->FrameMetres(f);
 #pragma once
 
 #include <Eigen/Core>
@@ -176,6 +177,9 @@ struct C3dFile {
   bool IsValid(int frame, int index) const { return Point(frame, index).valid; }
   // The point in metres (units converted); meaningful only when IsValid.
   Eigen::Vector3d PositionMetres(int frame, int index) const;
+  // Frame `frame` as a point cloud in metres: one entry per point (slot = POINT index), nullopt
+  // where the sample is invalid. The inverse of what MakeMarkerC3d takes.
+  std::vector<std::optional<Eigen::Vector3d>> FrameMetres(int frame) const;
   // Metres per POINT:UNITS (0.001 for "mm"; unknown units count as mm).
   double MetresPerUnit() const;
   // Index of the point with this label (exact match), or -1.

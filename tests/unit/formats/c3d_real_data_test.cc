@@ -63,6 +63,8 @@ const RealC3d kRealFiles[] = {
     {"format_conformance/edge_cases/parameterOverflow.c3d", 142, 101, 100, 1, 36, "LFHD", -1, true},
 };
 
+void PrintTo(const RealC3d& file, std::ostream* os) { *os << file.path; }
+
 class FormatsC3dRealFile : public ::testing::TestWithParam<RealC3d> {};
 
 TEST_P(FormatsC3dRealFile, ReadsWithTheProvenanceNumbers) {
@@ -140,7 +142,7 @@ TEST_P(FormatsC3dRealFile, SurvivesARewrite) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Recordings, FormatsC3dRealFile, ::testing::ValuesIn(kRealFiles),
+INSTANTIATE_TEST_SUITE_P(Formats, FormatsC3dRealFile, ::testing::ValuesIn(kRealFiles),
                          [](const auto& info) {
                            std::string name = std::filesystem::path(info.param.path).stem().string();
                            for (char& c : name)

@@ -83,7 +83,7 @@ TEST_P(FormatsC3dTruncation, EveryBlockBoundaryGivesAnErrorOrAWarnedPartialRead)
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Recordings, FormatsC3dTruncation,
+    Formats, FormatsC3dTruncation,
     ::testing::Values("cmu/subject85_gapfilled/85_02.c3d", "format_conformance/c3d.org/sample01/Eb015vr.c3d",
                       "format_conformance/c3d.org/sample02/sgi_int.c3d", "other_systems/optitrack/mocap36.c3d",
                       "other_systems/phoenix/Dance.c3d", "format_conformance/edge_cases/parameterOverflow.c3d",

@@ -102,6 +102,8 @@ struct Encoding {
   C3dProcessor processor;
 };
 
+void PrintTo(const Encoding& e, std::ostream* os) { *os << StorageName(e.storage) << " " << ProcessorName(e.processor); }
+
 class FormatsC3dRoundTrip : public ::testing::TestWithParam<Encoding> {};
 
 TEST_P(FormatsC3dRoundTrip, WriteReadWriteIsBitExactAndValuesSurvive) {
@@ -178,7 +180,7 @@ TEST_P(FormatsC3dRoundTrip, WriteReadWriteIsBitExactAndValuesSurvive) {
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    AllEncodings, FormatsC3dRoundTrip,
+    Formats, FormatsC3dRoundTrip,
     ::testing::Values(Encoding{C3dStorage::kFloat, C3dProcessor::kIntel},
                       Encoding{C3dStorage::kFloat, C3dProcessor::kDec},
                       Encoding{C3dStorage::kFloat, C3dProcessor::kSgi},
@@ -226,6 +228,10 @@ TEST(FormatsC3dMarkers, MakeMarkerC3dHoldsMetresInMillimetres) {
   EXPECT_FALSE(file.IsValid(2, 1));
   EXPECT_NEAR(file.point_scale, 2000.0 / 32000.0, 1e-6);
   EXPECT_EQ(file.FindLabel("RFHD"), 1);
+  const auto cloud = file.FrameMetres(0);
+  ASSERT_EQ(cloud.size(), 2u);
+  EXPECT_TRUE(cloud[0]->isApprox(Eigen::Vector3d(0.1, -0.2, 1.3), 1e-7));
+  EXPECT_FALSE(cloud[1].has_value());
 
   const auto dir = testing::ScratchDir();
   ASSERT_TRUE(WriteC3d(dir / "truth.c3d", file).ok());

@@ -228,7 +228,7 @@ int Hz(const std::string& pattern, const CommonFlags& flags) {
     uint64_t total = 0, drops = 0;
     int64_t first_ns = 0, last_ns = 0;
     // Current one-second window: count and interval statistics.
-    uint64_t window = 0;
+    uint64_t window = 0, intervals = 0;
     double sum = 0, sum2 = 0, min = 1e300, max = 0;
   };
   std::map<std::string, Rate> rates;
@@ -241,6 +241,7 @@ int Hz(const std::string& pattern, const CommonFlags& flags) {
       const double dt = static_cast<double>(now - r.last_ns) * 1e-6;
       r.sum += dt;
       r.sum2 += dt * dt;
+      ++r.intervals;
       r.min = std::min(r.min, dt);
       r.max = std::max(r.max, dt);
     } else {
@@ -256,12 +257,18 @@ int Hz(const std::string& pattern, const CommonFlags& flags) {
         std::printf("%s: no messages in the last second\n", topic.c_str());
         continue;
       }
-      const double mean = r.sum / std::max<double>(1, static_cast<double>(r.window));
-      const double var = std::max(0.0, r.sum2 / std::max<double>(1, static_cast<double>(r.window)) - mean * mean);
+      if (r.intervals == 0) {
+        std::printf("%s: 1 message in the last second\n", topic.c_str());
+        r.window = 0;
+        continue;
+      }
+      const double n = static_cast<double>(r.intervals);
+      const double mean = r.sum / n;
+      const double var = std::max(0.0, r.sum2 / n - mean * mean);
       std::printf("%s: %.2f Hz  interval min %s ms  max %s ms  std %s ms  window %llu\n",
                   topic.c_str(), mean > 0 ? 1e3 / mean : 0.0, Ms(r.min).c_str(), Ms(r.max).c_str(),
                   Ms(std::sqrt(var)).c_str(), static_cast<unsigned long long>(r.window));
-      r.window = 0;
+      r.window = r.intervals = 0;
       r.sum = r.sum2 = 0;
       r.min = 1e300;
       r.max = 0;

@@ -5,7 +5,12 @@
 // messages, answers control requests and publishes a mocap.v1.ServiceStatus heartbeat on
 // `status.<name>`. The program adds its own flags and config keys before Init, registers its
 // handlers, and calls Run (or Poll in its own loop). Everything happens on the thread that calls
-// Run/Poll; handlers never race with each other.
+// Run/Poll; handlers never race with each other. Register subscriber handlers and timers before
+// Run or from inside a handler, never from another thread. The loop waits at most 100 ms at a
+// time and a signal wakes it at once, so Run returns within 1 s of a stop unless a handler itself
+// runs that long. A reply to a shutdown command is delivered before the process exits (the
+// control socket is flushed when the Service is destroyed); the final STOPPING heartbeat is sent
+// but may be lost if the process exits at once.
 //
 // Common flags (each also a config file key, in brackets; flags win over the file, the file over
 // the defaults):

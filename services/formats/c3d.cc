@@ -105,8 +105,9 @@ C3dFile MakeMarkerC3d(const std::vector<std::string>& labels, double rate_hz,
   // The recommended scale (max / 32000), held as the float32 the file will store.
   const double scale = largest > 0 && std::isfinite(largest) ? largest / 32000.0 : 1e-4 * units_per_metre;
   file.point_scale = static_cast<float>(scale);
+  const double residual_units = options.residual_m * units_per_metre / file.point_scale;
   const int residual_byte =
-      std::clamp(static_cast<int>(std::lround(options.residual_m * units_per_metre / file.point_scale)), 0, 255);
+      std::isfinite(residual_units) ? static_cast<int>(std::lround(std::clamp(residual_units, 0.0, 255.0))) : 0;
 
   // Each coordinate is held exactly as the file will store it, so reading the file back gives
   // the same numbers.

@@ -154,10 +154,13 @@ void WriteHeader(const C3dFile& file, const C3dCodec& codec, C3dStorage storage,
   codec.PutF32(h + 20, static_cast<float>(file.point_rate_hz));
 }
 
-int16_t ToInt16(double v) {
-  if (!std::isfinite(v)) return 0;
-  return static_cast<int16_t>(std::clamp<double>(std::lround(v), -32768, 32767));
+// Rounds into [low, high]; clamping first keeps lround defined for any finite value.
+long RoundClamped(double v, double low, double high) {
+  if (std::isnan(v)) return 0;
+  return std::lround(std::clamp(v, low, high));
 }
+
+int16_t ToInt16(double v) { return static_cast<int16_t>(std::isfinite(v) ? RoundClamped(v, -32768, 32767) : 0); }
 
 void WriteData(const C3dFile& file, const C3dCodec& codec, C3dStorage storage, double scale, uint8_t* out) {
   const C3dAnalog& a = file.analog;
@@ -166,8 +169,8 @@ void WriteData(const C3dFile& file, const C3dCodec& codec, C3dStorage storage, d
   for (int f = 0; f < file.frame_count; ++f) {
     for (int i = 0; i < file.point_count; ++i) {
       const C3dPoint& p = file.Point(f, i);
-      const int residual_byte =
-          std::clamp(static_cast<int>(std::lround(std::max(0.0f, p.residual) / scale)), 0, 255);
+      // An infinite residual (a huge POINT:SCALE) saturates at 255, as it reads back.
+      const int residual_byte = static_cast<int>(RoundClamped(std::max(0.0f, p.residual) / scale, 0, 255));
       // An int16 word holds 7 camera bits (the 8th is the sign); a float word holds all 8.
       const int mask = storage == C3dStorage::kInteger ? p.camera_mask & 0x7f : p.camera_mask;
       const int residual_word = p.valid ? (mask << 8) | residual_byte : -1;
@@ -192,7 +195,7 @@ void WriteData(const C3dFile& file, const C3dCodec& codec, C3dStorage storage, d
         codec.PutF32(out, raw[k]);
         out += 4;
       } else if (a.unsigned_samples) {
-        codec.PutU16(out, static_cast<uint16_t>(std::clamp<double>(std::lround(raw[k]), 0, 65535)));
+        codec.PutU16(out, static_cast<uint16_t>(RoundClamped(raw[k], 0, 65535)));
         out += 2;
       } else {
         codec.PutI16(out, ToInt16(raw[k]));

@@ -206,9 +206,9 @@ int RunDemo(const DemoOptions& o) {
   std::cout << "[4/4] live: mocap-tracker on " << tracker_bus << " follows " << o.actors
             << " actor(s); mocap-sim " << o.motion << " --live publishes markers on " << sim_bus
             << " for " << o.seconds << " s" << std::endl;
-  // Give the tracker a moment to bind before the studio starts its clock; the studio itself
-  // waits for a subscriber before its first frame.
-  if (!tracker.WaitForOutput("running", 20s) && !tracker.Running()) {
+  // The tracker must be listening before the studio starts its clock, or the first frames go
+  // to nobody.
+  if (!tracker.WaitForOutput("subscriber connected to", 20s)) {
     std::cerr << "mocap-demo: mocap-tracker exited:\n" << tracker.Stderr() << std::endl;
     return 1;
   }

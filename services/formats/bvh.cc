@@ -22,7 +22,7 @@ std::optional<BvhChannel> ChannelFromName(std::string_view name) {
 }
 
 std::string Number(double v) {
-  char buffer[48];
+  char buffer[512];  // %.6f of the largest double takes 316 characters
   std::snprintf(buffer, sizeof buffer, "%.6f", v);
   return buffer;
 }
@@ -228,7 +228,7 @@ Result<std::string> SerializeBvh(const BvhFile& bvh) {
   std::string out = "HIERARCHY\n";
   WriteJoint(bvh, Children(bvh), 0, 0, &out);
   out += "MOTION\nFrames: " + std::to_string(bvh.frames.size()) + "\n";
-  char buffer[48];
+  char buffer[512];
   std::snprintf(buffer, sizeof buffer, "Frame Time: %.8f\n", bvh.frame_time_s);
   out += buffer;
   for (size_t f = 0; f < bvh.frames.size(); ++f) {

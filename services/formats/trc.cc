@@ -169,7 +169,7 @@ Result<std::string> SerializeTrc(const TrcFile& trc) {
     out += "\tX" + n + "\tY" + n + "\tZ" + n;
   }
   out += "\n\n";
-  char cell[64];
+  char cell[1024];  // %.5f of the largest double takes 315 characters
   for (size_t f = 0; f < frames; ++f) {
     std::snprintf(cell, sizeof cell, "%d\t%.5f", trc.frame_numbers[f], trc.times_s[f]);
     out += cell;
@@ -179,8 +179,10 @@ Result<std::string> SerializeTrc(const TrcFile& trc) {
         out += "\t\t\t";
         continue;
       }
-      std::snprintf(cell, sizeof cell, "\t%.5f\t%.5f\t%.5f", p->x(), p->y(), p->z());
-      out += cell;
+      for (int k = 0; k < 3; ++k) {
+        std::snprintf(cell, sizeof cell, "\t%.5f", (*p)[k]);
+        out += cell;
+      }
     }
     out += "\n";
   }

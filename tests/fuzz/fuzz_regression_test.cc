@@ -129,6 +129,7 @@ TEST(FormatsFuzzRegression, C3dFoundInputs) {
 TEST(FormatsFuzzRegression, TrcAndBvhCorpus) {
   RunCorpus(CheckTrc, Files(testing::DataDir(), {".trc"}), 2048, 200, false);
   RunCorpus(CheckTrc, Files(CorpusDir("trc"), {".trc"}), 2048, 0, false);
+  RunCorpus(CheckBvh, Files(CorpusDir("bvh"), {".bvh"}), 2048, 0, false);
   formats::BvhFile bvh;
   bvh.joints.push_back(formats::MakeBvhJoint("Hips", -1, {0, 0, 0}, true));
   bvh.joints.push_back(formats::MakeBvhJoint("Spine", 0, {0, 10, 0}));

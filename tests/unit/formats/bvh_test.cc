@@ -62,6 +62,12 @@ TEST(FormatsBvh, RoundTripThroughTheReader) {
   EXPECT_EQ(read->ChannelIndex(1, BvhChannel::kXrotation), 7);
   EXPECT_EQ(read->ChannelIndex(0, BvhChannel::kYposition), 1);
   EXPECT_EQ(read->FindJoint("Head"), 2);
+  // Large values print in full (a short buffer once cut them).
+  BvhFile big = original;
+  big.frames[0][4] = 4.4e90;
+  auto big_read = ParseBvh(SerializeBvh(big).value());
+  ASSERT_TRUE(big_read.ok());
+  EXPECT_EQ(big_read->frames[0][4], 4.4e90);
 }
 
 TEST(FormatsBvh, RefusesWhatReadersCannotRead) {

@@ -64,6 +64,12 @@ TEST(FormatsTrc, FromC3dKeepsMissingSamplesEmpty) {
   EXPECT_NEAR(back->Position(1, 1)->z(), 3000.0, 1e-3);
   EXPECT_NEAR(back->times_s[1], 1.0 / 120, 1e-5);
   EXPECT_EQ(back->data_rate_hz, 120.0);
+  TrcFile big = trc;
+  big.positions[0] = Eigen::Vector3d(1e200, -3e150, 2);
+  auto big_back = ParseTrc(SerializeTrc(big).value());
+  ASSERT_TRUE(big_back.ok());
+  EXPECT_EQ(big_back->Position(0, 0)->x(), 1e200);
+  EXPECT_EQ(big_back->Position(0, 0)->y(), -3e150);
 }
 
 TEST(FormatsTrc, BadTextNamesTheLine) {

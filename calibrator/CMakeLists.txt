@@ -9,7 +9,13 @@ add_library(mocap_calibrator STATIC
   joint_estimation.cc
   skeleton_parameters.cc
   template_matching.cc
-  skeleton_calibrator.cc)
-target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_base Eigen3::Eigen
+  skeleton_calibrator.cc
+  c3d_input.cc
+  calibration_report.cc)
+target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_formats mocap_base Eigen3::Eigen
+  nlohmann_json::nlohmann_json
   PRIVATE Ceres::ceres)
 target_include_directories(mocap_calibrator PUBLIC ${CMAKE_SOURCE_DIR})
+
+add_executable(mocap-calibrator calibrator_main.cc)
+target_link_libraries(mocap-calibrator PRIVATE mocap_calibrator CLI11::CLI11)

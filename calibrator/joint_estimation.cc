@@ -321,7 +321,21 @@ JointEstimate JointProblem::Solve(const std::vector<int>& frames, const JointEst
   out.centre_in_b = cb_;
   out.radius_a = ra_;
   out.radius_b = rb_;
+  // The cost per degree of freedom left over: Kirk's formulation with few markers has almost as
+  // many unknowns (a joint per frame) as residuals, and would otherwise look cheap for any pair.
+  const double residuals = static_cast<double>(problem.NumResiduals()) -
+                           (kirk_kirk ? 3.0 * used : 0.0) - (a_.rigid ? 3 : 0) - (b_.rigid ? 3 : 0);
+  const double parameters = (a_.rigid ? 3.0 : ra_.size()) + (b_.rigid ? 3.0 : rb_.size()) +
+                            (kirk_kirk ? 3.0 * used : 0.0);
+  const double data_residuals = residuals;
+  const double dof = data_residuals - parameters;
   out.cost_m = Cost(frames);
+  if (dof <= 0) out.cost_m = std::numeric_limits<double>::infinity();
+  else out.cost_m *= std::sqrt(data_residuals / dof);
+  // A joint farther than an arm's length from a marker of its bones is no anatomical joint.
+  for (const auto* radii : {&ra_, &rb_})
+    for (double r : *radii)
+      if (!(std::abs(r) < 0.6)) out.cost_m = std::numeric_limits<double>::infinity();
   if (per_frame_output) {
     out.world.assign(s_.frame_count, MissingPoint());
     for (size_t i = 0; i < frames.size(); ++i)

@@ -13,8 +13,13 @@ namespace mocap::calibrator {
 namespace {
 
 constexpr double kImpossible = -1e18;
-constexpr double kSkipPenalty = 0.6;
-constexpr double kLengthWeight = 1.0;
+// Costs of a match: a template bone skipped inside a chain (no markers on a spine, a shoulder),
+// one left below a calibrated leaf (no hand markers), and the squared log ratio of a calibrated
+// bone length to the template's proportion. Skipping costs less than truncating so that a head
+// on the chest is Head (Neck skipped), not Neck.
+constexpr double kSkipPenalty = 0.1;
+constexpr double kTruncatePenalty = 0.15;
+constexpr double kLengthWeight = 3.0;
 constexpr double kRootDepthPenalty = 0.4;
 
 struct Template {
@@ -92,6 +97,13 @@ class Matcher {
           }
         }
       }
+    if (kids.empty()) {
+      std::vector<int> below;
+      tpl_.Subtree(t, &below);
+      entry.score = 1.0 - kTruncatePenalty * (below.size() - 1);
+      memo_[key] = entry;
+      return entry.score;
+    }
     // Injective assignment of children to branches (at most 3 of each: brute force).
     std::vector<int> perm(branches.size());
     for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);

@@ -7,3 +7,5 @@ mocap_add_benchmark(NAME bench_bus SOURCES bench_bus.cc LIBS mocap_runtime)
 # our bitset solver against libcliquer on the same association graphs (skeleton_tracker).
 mocap_add_benchmark(NAME bench_tracker SOURCES bench_tracker.cc
   LIBS mocap_tracker mocap_tracker_cliquer mocap_sim)
+mocap_add_benchmark(NAME bench_calibrator SOURCES bench_calibrator.cc
+  LIBS mocap_calibrator mocap_calibrator_test_data)

@@ -1,0 +1,80 @@
+#include "calibrator/calibration_report.h"
+
+#include <cmath>
+
+namespace mocap::calibrator {
+namespace {
+double Mm(double m) { return std::round(m * 1e5) / 100; }  // metres -> mm, 0.01 mm
+double Deg(double rad) { return std::round(rad * 180 / M_PI * 10) / 10; }
+}  // namespace
+
+nlohmann::json SequenceReport(const SkeletonCalibration& c) {
+  const SkeletonCalibrationSummary& s = c.summary;
+  nlohmann::json j;
+  j["source"] = s.source;
+  j["seconds"] = s.seconds;
+  j["score"] = s.score;
+  const MarkerLabellingSummary& l = s.labelling;
+  j["labelling"] = {{"frames", l.frames},
+                    {"points", l.points},
+                    {"max_points_per_frame", l.max_points_per_frame},
+                    {"fragments", l.fragments},
+                    {"short_fragments", l.short_fragments},
+                    {"rigidity_joins", l.rigidity_joins},
+                    {"continuity_joins", l.continuity_joins},
+                    {"markers", l.markers},
+                    {"dropped_tracks", l.dropped_tracks},
+                    {"labelled_point_fraction", l.labelled_point_fraction}};
+  nlohmann::json rigidity = nlohmann::json::array();
+  for (double r : s.clustering.rigidity_by_k) rigidity.push_back(Mm(r));
+  j["clustering"] = {{"bones", s.clustering.bones},
+                     {"max_intra_bone_std_mm", Mm(s.clustering.max_intra_std_m)},
+                     {"min_inter_bone_std_mm", Mm(s.clustering.min_inter_std_m)},
+                     {"rigidity_by_k_mm", rigidity}};
+  j["joint_cost_mm"] = Mm(s.joint_cost_m);
+  j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
+  j["rest_frame"] = s.parameters.rest_frame;
+  nlohmann::json bones = nlohmann::json::array();
+  const auto proto = c.skeleton.ToProto();
+  for (size_t i = 0; i < s.parameters.bones.size(); ++i) {
+    const BoneParameters& b = s.parameters.bones[i];
+    nlohmann::json bone = {{"name", b.name},
+                           {"parent", proto.bones(i).parent()},
+                           {"markers", b.markers},
+                           {"length_mm", Mm(b.length_m)},
+                           {"joint", model::JointTypeName(b.joint)},
+                           {"motion_deg", Deg(b.motion_rad)},
+                           {"marker_rms_mm", Mm(b.marker_rms_m)},
+                           {"outlier_fraction", b.outlier_fraction}};
+    for (const auto& jt : c.joints)
+      if (jt.bone == b.name) bone["joint_cost_mm"] = Mm(jt.cost_m);
+    bones.push_back(bone);
+  }
+  j["bones"] = bones;
+  j["template_matched"] = s.naming.matched;
+  j["template_missing"] = s.naming.missing;
+  j["naming_notes"] = s.naming.notes;
+  j["unused_markers"] = s.unused_markers.size();
+  j["warnings"] = s.warnings;
+  return j;
+}
+
+nlohmann::json CalibrationReport(const MultiCalibration& multi,
+                                 const std::vector<std::string>& sources) {
+  nlohmann::json j;
+  j["chosen"] = multi.chosen;
+  j["chosen_source"] = multi.chosen >= 0 ? sources[multi.chosen] : "";
+  nlohmann::json sequences = nlohmann::json::array();
+  for (size_t i = 0; i < multi.results.size(); ++i) {
+    const auto& r = multi.results[i];
+    if (r.ok()) {
+      sequences.push_back(SequenceReport(r.value()));
+    } else {
+      sequences.push_back({{"source", sources[i]}, {"error", r.status().message()}});
+    }
+  }
+  j["sequences"] = sequences;
+  return j;
+}
+
+}  // namespace mocap::calibrator

@@ -38,7 +38,9 @@ TEST(SimLive, PublishesTheObservedCloudOnMarkersInRealTime) {
     const Status st = sub.value()->Receive("markers", &frame, std::chrono::seconds(10));
     ASSERT_TRUE(st.ok()) << st.message() << "\n" << sim.Stderr();
     const int64_t n = frame.header().frame_number();
-    if (previous >= 0) EXPECT_EQ(n, previous + 1);
+    if (previous >= 0) {
+      EXPECT_EQ(n, previous + 1);
+    }
     previous = n;
     const int f = static_cast<int>(n % s.frame_count);
     ASSERT_EQ(frame.markers_size(), static_cast<int>(s.observed[f].size())) << "frame " << n;

@@ -23,6 +23,9 @@ Result<ActorModel> ActorModel::Build(model::Skeleton skeleton, const TrackerOpti
     for (int a : m.chain[b]) count += model::JointParameterCount(skeleton.bone(a).joint);
     m.max_chain_parameters = std::max(m.max_chain_parameters, count);
   }
+  int rigid = 0;
+  for (const model::BoneDef& bone : skeleton.bones()) rigid += bone.markers.size() >= 3;
+  m.initialising_clique_markers = rigid >= 2 ? 3 : 2;
   m.marker_local.assign(skeleton.marker_count(), -1);
   for (const model::BoneDef& bone : skeleton.bones())
     for (size_t k = 0; k < bone.markers.size(); ++k) m.marker_local[bone.markers[k]] = int(k);

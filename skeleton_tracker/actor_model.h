@@ -21,6 +21,10 @@ struct ActorModel {
   std::vector<int> marker_local;
   // Largest number of parameters along any chain (sizes the Jacobian blocks).
   int max_chain_parameters = 0;
+  // Smallest rigid clique searched for without a prior: 3 when at least two bones carry three
+  // markers or more (a pair of distances anywhere in the volume is too weak a clue; the bones
+  // with fewer markers are found from the fitted pose), else 2.
+  int initialising_clique_markers = 3;
 
   // Checks that `skeleton` can be tracked (a root, at most kMaxBoneMarkers markers per bone that
   // take part in cliques, at least one marker) and builds the tables. Errors name the skeleton.

@@ -159,7 +159,7 @@ PostureFitter::Summary PostureFitter::Fit(const ActorModel& model, std::span<con
     diagonal_ = normal_.diagonal().cwiseMax(1e-9);
     bool accepted = false;
     double applied = 0;
-    for (int attempt = 0; attempt < 6 && !accepted; ++attempt) {
+    for (int attempt = 0; attempt < 4 && !accepted; ++attempt) {
       normal_.diagonal() += (lambda - applied) * diagonal_;
       applied = lambda;
       ldlt_.compute(normal_);
@@ -180,7 +180,8 @@ PostureFitter::Summary PostureFitter::Fit(const ActorModel& model, std::span<con
       }
     }
     summary.iterations = it + 1;
-    if (!accepted || delta_.lpNorm<Eigen::Infinity>() < 1e-7) break;
+    // Converged: steps below a micrometre or a microradian change nothing a user sees.
+    if (!accepted || delta_.lpNorm<Eigen::Infinity>() < 1e-6) break;
   }
   // pose_ and the residual for the parameters kept.
   model::ForwardKinematics(s, params.data(), pose_.data());

@@ -88,8 +88,10 @@ bool RigidCliqueSearch::MakeHypothesis(const ActorModel& model, int bone, const 
   h->alignment_rms_m = a.rms_m;
   h->prediction_rms_m = prior ? std::sqrt(prediction / h->count) : 0;
   if (a.rms_m > options.max_alignment_rms_m) return false;
-  // Pruning against the predicted pose (paper 5.1 step 3): a limb turned too far is not it.
-  if (prior && a.full_pose) {
+  // Pruning against the predicted pose (paper 5.1 step 3): a limb turned too far, and away from
+  // where its markers were expected, is not it. Turned alone is not enough: a prediction stuck in
+  // the mirror image of the true pose about two markers would otherwise prune the truth forever.
+  if (prior && a.full_pose && h->prediction_rms_m > 0.5 * prior->gate_m) {
     const Eigen::Quaterniond turn(prior->bone.linear().transpose() * a.transform.linear());
     if (2 * std::acos(std::min(1.0, std::abs(turn.w()))) > prior->max_rotation_rad) return false;
   }
@@ -120,11 +122,12 @@ void RigidCliqueSearch::Alternatives(std::span<const int> clique_points, const V
 void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameCloud& cloud,
                                std::span<const int> pool, const BonePrior* prior,
                                const TrackerOptions& options, int max_hypotheses,
-                               std::vector<Hypothesis>* out) {
+                               int min_markers, std::vector<Hypothesis>* out) {
   statistics_ = {};
   const model::BoneDef& def = model.skeleton.bone(bone);
   const int n = std::min<int>(static_cast<int>(def.markers.size()), kMaxBoneMarkers);
-  if (n < 2) return;
+  const int min_size = std::max(2, min_markers);
+  if (n < min_size) return;
   candidates_.clear();
   const double gate2 = prior ? prior->gate_m * prior->gate_m : 0;
   for (int p : pool) {
@@ -137,8 +140,6 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
   if (candidates_.size() < 2) return;
   BuildGraph(model, bone, cloud, prior, options);
 
-  // Initialising, a pair of distances is too weak a clue on a bone with more markers.
-  const int min_size = prior ? 2 : std::min(n, 3);
   VertexSet allowed = graph_.AllVertices();
   std::array<int, kMaxBoneMarkers> points{};
   int made = 0;

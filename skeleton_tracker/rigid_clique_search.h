@@ -45,11 +45,12 @@ class RigidCliqueSearch {
     int edges = 0;
   };
 
-  // Appends to `out` at most `max_hypotheses` hypotheses for `bone` built from points of `pool`.
-  // Bones with fewer than two markers have no rigid clique and get none.
+  // Appends to `out` at most `max_hypotheses` hypotheses for `bone` built from points of `pool`,
+  // each matching at least `min_markers` markers (at least 2: bones with fewer than two markers
+  // have no rigid clique and get none).
   void Search(const ActorModel& model, int bone, const FrameCloud& cloud, std::span<const int> pool,
               const BonePrior* prior, const TrackerOptions& options, int max_hypotheses,
-              std::vector<Hypothesis>* out);
+              int min_markers, std::vector<Hypothesis>* out);
 
   const Statistics& statistics() const { return statistics_; }
   // The association graph of the last search (the benchmark replays it through both solvers).

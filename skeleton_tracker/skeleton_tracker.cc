@@ -148,7 +148,7 @@ void SkeletonTracker::Impl::Hypotheses(ActorState& a, int actor_index) {
     prior.gate_m = Gate(a, b);
     prior.max_rotation_rad = a.unseen_frames[b] > 0 ? 2 * M_PI : options.prune_rotation_rad;
     search.Search(a.model, b, cloud, a.pool, a.initialising ? nullptr : &prior, options, max_h,
-                  &a.graph.hypotheses(b));
+                  a.initialising ? a.model.initialising_clique_markers : 2, &a.graph.hypotheses(b));
     summary.hypotheses += static_cast<int>(a.graph.hypotheses(b).size());
   }
   a.graph.Select(a.model, cloud, options);
@@ -350,7 +350,7 @@ void SkeletonTracker::Impl::FillIn(ActorState& a, int actor_index) {
       prior.bone = a.bones[c];
       prior.gate_m = options.gate_m;
       prior.max_rotation_rad = 2 * M_PI;
-      search.Search(a.model, c, cloud, a.pool, &prior, options, options.max_hypotheses,
+      search.Search(a.model, c, cloud, a.pool, &prior, options, options.max_hypotheses, 2,
                     &a.graph.hypotheses(c));
       searched_again = true;
     }

@@ -1,7 +1,7 @@
 // mocap-tracker: the skeleton tracker. With --input it runs as the batch tool of DESIGN.md over a
 // C3D file; without, as the live service (subscribes to `markers`, publishes `pose.<actor>`).
 //
-//   mocap-tracker --skeleton actor1.skeleton.json --skeleton actor2.skeleton.json \
+//   mocap-tracker --skeleton actor1.skeleton.json --skeleton actor2.skeleton.json
 //       --input take.c3d --labels L.csv --joints J.csv --output labelled.c3d
 #include <CLI/CLI.hpp>
 

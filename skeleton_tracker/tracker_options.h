@@ -54,7 +54,7 @@ struct TrackerOptions {
   // Double exponential smoothing weight of a new measurement (LaViola 2003), in (0, 1).
   double smoothing_alpha = 0.7;
   // Gauss-Newton / Levenberg-Marquardt iterations of the posture fit.
-  int fit_iterations = 6;
+  int fit_iterations = 4;
   // Weight of the prior towards the predicted pose: a joint rotated one radian off its prediction
   // costs as much as a marker this far off (metres per radian); the root translation likewise
   // (metres per metre).

@@ -103,7 +103,7 @@ const std::vector<CliqueGraph>& SearchGraphs() {
       Result<ActorModel> model = ActorModel::Build(actor.skeleton(), options);
       if (!model.ok()) std::abort();
       for (int b = 0; b < model->skeleton.bone_count(); ++b) {
-        search.Search(model.value(), b, cloud, pool, nullptr, options, 12, &hypotheses);
+        search.Search(model.value(), b, cloud, pool, nullptr, options, 12, 2, &hypotheses);
         if (search.graph().size() > 0) g.push_back(search.graph());
       }
     }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include "services/sim/scenario.h"
@@ -62,6 +63,20 @@ SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropou
     EXPECT_TRUE(tracker.value()->Track(points, &out).ok());
     score.total_us += out.summary.total_us;
     score.worst_frame_us = std::max(score.worst_frame_us, out.summary.total_us);
+    if (std::getenv("TRACKER_DEBUG")) {
+      for (size_t a = 0; a < scenario.actors.size(); ++a)
+        if (!out.actors[a].tracking || out.actors[a].acquired)
+          std::printf("frame %d actor %zu tracking %d acquired %d labelled %d rms %.4f us %.0f\n", f, a,
+                      int(out.actors[a].tracking), int(out.actors[a].acquired),
+                      out.actors[a].labelled, out.actors[a].alignment_rms_m, out.summary.total_us);
+      for (size_t i = 0; i < truth.size(); ++i)
+        if (!truth[i]->ghost() && out.point_actor[i] < 0 && out.actors[truth[i]->actor].tracking)
+          std::printf("unlabelled %d %s\n", truth[i]->actor,
+                      scenario.actors[truth[i]->actor].skeleton().marker(truth[i]->marker).name.c_str());
+      std::printf("stages %.0f %.0f %.0f %.0f %.0f %.0f\n", out.summary.prepare_us,
+                  out.summary.prediction_us, out.summary.clique_search_us, out.summary.pruning_us,
+                  out.summary.fill_in_us, out.summary.posture_us);
+    }
     for (size_t i = 0; i < truth.size(); ++i) {
       if (truth[i]->ghost()) {
         ++score.ghosts;

@@ -146,7 +146,7 @@ std::vector<PlanBone> TemplateBody(const Proportions& p) {
     b = set(s + "UpperLeg", JOINT_TYPE_BALL, m({0, 0.05 * p.pelvis, -0.03}), {},
             ball(L(-0.35, 0.75), L(-1.9, 0.35), L(-0.6, 0.6)));
     const Vector3d knee = {0, 0, -0.245 * p.thigh * k};
-    b->capsules = {capsule({0, 0, -0.02}, knee, 0.04 * g)};
+    b->capsules = {capsule({0, 0, -0.02}, knee, 0.035 * g)};
     b = set(s + "LowerLeg", JOINT_TYPE_HINGE, knee, {axis({0, 1, 0})}, {L(0, 2.25)});
     const Vector3d ankle = {0, 0, -0.246 * p.shank * k};
     b->capsules = {capsule({0, 0, 0}, ankle, 0.028 * g)};
@@ -225,8 +225,8 @@ const std::vector<MarkerSpec>& FullBodySpecs() {
       {"LBHD", "RBHD", "Head", 0, 0, {-0.05, 0.03, 0.03}, {-0.8, 0.5, 0.35}},
       {"C7", nullptr, "Chest", 1.0, 1.0, {0, 0, 0}, {-1, 0, 0.75}},
       {"CLAV", nullptr, "Chest", 1.0, 1.0, {0, 0, 0}, {1, 0, 0.55}},
-      {"T10", nullptr, "Chest", 0.0, 0.0, {0, 0, 0}, {-1, 0, -0.3}},
-      {"STRN", nullptr, "Chest", 0.0, 0.0, {0, 0, 0}, {1, 0, -0.15}},
+      {"T10", nullptr, "Chest", 0.0, 0.0, {0, 0, 0}, {-1, 0, -0.8}},
+      {"STRN", nullptr, "Chest", 0.0, 0.0, {0, 0, 0}, {1, 0, -0.6}},
       {"RBAC", nullptr, "Chest", 0.0, 0.0, {0, -0.035, 0.07}, {-1, -0.45, 0.1}},
       {"LSHO", "RSHO", "Shoulder", 1.0, 1.0, {0, 0, 0}, {-0.15, 0.25, 1}},
       {"LUPA", "RUPA", "UpperArm", 0.45, 0.62, {0, 0, 0}, {-0.7, 0, 0.7}},

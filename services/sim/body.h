@@ -62,8 +62,10 @@ std::vector<std::string> MarkerSetNames();
 enum class Articulation {
   // A joint can only be seen between two bones that both carry markers, so bones with no marker
   // of their own (Spine, Neck, the clavicles and the toes for the 41 set) are merged into their
-  // parent: the truth skeleton is the tree a calibrator can recover. With kRandom every bone
-  // has markers and nothing is merged.
+  // parent: the truth skeleton is the tree a calibrator can recover. So is a clavicle that
+  // carries only the acromion marker (LSHO/RSHO then ride on the Chest). A merged ball joint's
+  // range is added to its ball child's (Spine's to Chest's, Neck's to Head's), so the body can
+  // still bend as far. With kRandom every bone has markers and nothing is merged.
   kObservable,
   // All 21 template bones with their joints, marked or not.
   kFull,

@@ -10,6 +10,9 @@
 //   std::vector<Eigen::Isometry3d> world_from_bone;
 //   model::ForwardKinematics(body.skeleton, gym->Frame(240), &world_from_bone);
 //
+// The root's rotation parameters are the shortest rotation vector (|v| <= pi): they flip sign
+// where the heading passes pi (walking a loop) although the rotation itself turns smoothly.
+//
 // The motions drive bones by their template names and skip the bones a body lacks (a missing
 // limb, the merged Spine of an observable body), so every marker set works with every motion.
 #pragma once

@@ -194,6 +194,9 @@ Status ScenarioOptions::Validate() const {
   if (!(marker_noise_m >= 0 && marker_noise_m <= 0.01))
     return InvalidArgument("marker_noise_m " + Range(marker_noise_m, "0..0.01 m"));
   if (!(wobble_m >= 0 && wobble_m <= 0.02)) return InvalidArgument("wobble_m " + Range(wobble_m, "0..0.02 m"));
+  if (random_markers_min < 1 || random_markers_max > 8 || random_markers_min > random_markers_max)
+    return InvalidArgument("--random-markers-min/max [" + std::to_string(random_markers_min) + ", " +
+                           std::to_string(random_markers_max) + "] invalid (1 <= min <= max <= 8)");
   if (Result<MarkerSet> set = ParseMarkerSet(marker_set); !set.ok())
     return InvalidArgument("--marker-set: " + set.status().message());
   return Status::Ok();
@@ -237,6 +240,8 @@ Result<Scenario> MakeScenario(const ScenarioOptions& options) {
       b.marker_set = marker_set;
       b.wobble_m = o.wobble_m;
       b.articulation = o.articulation;
+      b.random_markers_min = o.random_markers_min;
+      b.random_markers_max = o.random_markers_max;
       a.body = MakeHumanoid(MixSeed(o.seed, kSeedBody, k), b);
     }
     Result<Motion> motion = MakeMotion(placements[k].motion, a.body, placements[k].options);

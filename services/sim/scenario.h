@@ -76,6 +76,9 @@ struct ScenarioOptions {
   double marker_noise_m = 0.0005;
   // One of MarkerSetNames() (ignored by wand).
   std::string marker_set = "full41";
+  // Markers per bone of the `random` set, uniformly in [min, max] (1 <= min <= max <= 8).
+  int random_markers_min = 1;
+  int random_markers_max = 4;
   // RMS soft-tissue wobble of the markers relative to their bones, metres per axis, 0..0.02.
   double wobble_m = 0.002;
   Articulation articulation = Articulation::kObservable;

@@ -59,6 +59,10 @@ void AddScenarioFlags(CLI::App& app, Flags* f) {
   app.add_option("--marker-set", o.marker_set,
                  "full41, upper, no-left-arm, no-right-arm, no-left-leg, no-right-leg, random")
       ->capture_default_str();
+  app.add_option("--random-markers-min", o.random_markers_min, "random set: fewest markers per bone")
+      ->capture_default_str();
+  app.add_option("--random-markers-max", o.random_markers_max, "random set: most markers per bone")
+      ->capture_default_str();
   app.add_option("--marker-noise-m", o.marker_noise_m, "3D noise per axis, metres")->capture_default_str();
   app.add_option("--wobble-m", o.wobble_m, "soft-tissue wobble RMS per axis, metres")->capture_default_str();
   app.add_option("--limb-dropout-share", o.limb_dropout_share,

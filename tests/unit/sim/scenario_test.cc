@@ -180,6 +180,25 @@ TEST(SimScenario, ActorsDoNotCollide) {
   }
 }
 
+TEST(SimScenario, EveryMarkerSetMakesAScenario) {
+  for (const std::string& set : MarkerSetNames()) {
+    ScenarioOptions o = Options("gym", 6);
+    o.seconds = 2;
+    o.marker_set = set;
+    o.random_markers_min = 3;
+    const Scenario s = Make(o);
+    ASSERT_EQ(s.actors.size(), 1u);
+    EXPECT_GT(s.actors[0].marker_count(), 20) << set;
+    if (set == "random") {
+      for (const auto& b : s.actors[0].skeleton().bones()) EXPECT_GE(b.markers.size(), 3u) << b.name;
+    }
+  }
+  ScenarioOptions o = Options("gym");
+  o.random_markers_min = 5;
+  o.random_markers_max = 4;
+  EXPECT_FALSE(MakeScenario(o).ok());
+}
+
 TEST(SimScenario, TwentySecondGymIsFast) {
   const Scenario s = Make(Options("gym"));
   EXPECT_EQ(s.frame_count, 2400);

@@ -290,6 +290,26 @@ std::vector<PlanMarker> FullBodyMarkers(const std::vector<PlanBone>& bones, doub
   return sorted;
 }
 
+// How far a point (bone frame of `bone`, rest pose) is outside the flesh of every other capsule
+// of the body; negative when it is buried in one (the clavicle under the chest, the spine under
+// the pelvis).
+double Clearance(const std::vector<PlanBone>& bones, int bone, const Vector3d& p) {
+  std::vector<Vector3d> origin(bones.size(), Vector3d::Zero());
+  for (size_t i = 0; i < bones.size(); ++i)
+    if (bones[i].parent >= 0) origin[i] = origin[bones[i].parent] + bones[i].offset;
+  const Vector3d world = origin[bone] + p;
+  double clearance = 1e9;
+  for (size_t i = 0; i < bones.size(); ++i)
+    for (const Capsule& c : bones[i].capsules) {
+      const Vector3d a = origin[i] + c.a, ab = c.b - c.a;
+      const double t = ab.squaredNorm() > 0 ? std::clamp((world - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
+      const double d = (world - (a + t * ab)).norm() - c.radius_m;
+      if (static_cast<int>(i) == bone && d > -1e-9) continue;  // its own skin
+      clearance = std::min(clearance, d);
+    }
+  return clearance;
+}
+
 std::vector<PlanMarker> RandomMarkers(const std::vector<PlanBone>& bones, Rng& rng, int lo,
                                       int hi, double standoff) {
   std::vector<PlanMarker> made;
@@ -299,9 +319,10 @@ std::vector<PlanMarker> RandomMarkers(const std::vector<PlanBone>& bones, Rng& r
     std::vector<Vector3d> placed;
     for (int k = 0; k < n; ++k) {
       Vector3d best = Vector3d::Zero();
-      double best_gap = -1;
-      // Keep markers of one bone apart (real ones are at least a few cm apart).
-      for (int attempt = 0; attempt < 12; ++attempt) {
+      double best_score = -1e9;
+      // On skin that is not buried under another bone's flesh, and apart from the bone's other
+      // markers (real ones are at least a few cm apart).
+      for (int attempt = 0; attempt < 60; ++attempt) {
         const Capsule& c = bone.capsules[rng.Int(0, static_cast<int>(bone.capsules.size()) - 1)];
         const Vector3d axis_point = c.a + rng.Uniform(0.1, 0.9) * (c.b - c.a);
         Vector3d dir(rng.Normal(), rng.Normal(), rng.Normal());
@@ -309,11 +330,13 @@ std::vector<PlanMarker> RandomMarkers(const std::vector<PlanBone>& bones, Rng& r
         const Vector3d p = axis_point + dir.normalized() * (c.radius_m + standoff);
         double gap = 1e9;
         for (const Vector3d& q : placed) gap = std::min(gap, (p - q).norm());
-        if (gap > best_gap) {
-          best_gap = gap;
+        const double clearance = Clearance(bones, static_cast<int>(bi), p);
+        const double score = std::min(gap, 0.04) + std::min(clearance, 0.005) * 10;
+        if (score > best_score) {
+          best_score = score;
           best = p;
         }
-        if (gap > 0.04) break;
+        if (gap > 0.04 && clearance >= 0.005) break;
       }
       placed.push_back(best);
       char name[16];

@@ -183,12 +183,15 @@ TEST(SimScenario, ActorsDoNotCollide) {
 TEST(SimScenario, EveryMarkerSetMakesAScenario) {
   for (const std::string& set : MarkerSetNames()) {
     ScenarioOptions o = Options("gym", 6);
+    o.articulation = set == "random" ? Articulation::kFull : Articulation::kObservable;
     o.seconds = 2;
     o.marker_set = set;
     o.random_markers_min = 3;
     const Scenario s = Make(o);
     ASSERT_EQ(s.actors.size(), 1u);
     EXPECT_GT(s.actors[0].marker_count(), 20) << set;
+    // Markers sit on visible skin: the cameras alone hide few of them.
+    EXPECT_LT(s.summary.camera_occlusion_fraction(), 0.05) << set;
     if (set == "random") {
       for (const auto& b : s.actors[0].skeleton().bones()) EXPECT_GE(b.markers.size(), 3u) << b.name;
     }

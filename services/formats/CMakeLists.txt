@@ -7,6 +7,7 @@ add_library(mocap_formats STATIC
   c3d_writer.cc
   trc.cc
   bvh.cc
+  text_file.cc
 )
 target_link_libraries(mocap_formats PUBLIC mocap_base Eigen3::Eigen)
 

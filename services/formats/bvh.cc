@@ -1,6 +1,7 @@
 // BVH text: a recursive writer of the hierarchy, a token parser that keeps line numbers, and
 // the ZXY Euler conversions.
 #include "services/formats/bvh.h"
+#include "services/formats/text_file.h"
 
 #include <Eigen/Geometry>
 #include <charconv>
@@ -250,12 +251,7 @@ Result<std::string> SerializeBvh(const BvhFile& bvh) {
 Status WriteBvh(const std::filesystem::path& path, const BvhFile& bvh) {
   Result<std::string> text = SerializeBvh(bvh);
   if (!text.ok()) return text.status().WithContext(path.string());
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Unavailable(path.string() + ": cannot open for writing");
-  out << text.value();
-  out.close();
-  if (!out) return DataLoss(path.string() + ": write failed");
-  return Status::Ok();
+  return WriteTextFile(path, text.value());
 }
 
 Result<BvhFile> ParseBvh(std::string_view text, const std::string& source) {
@@ -290,11 +286,9 @@ Result<BvhFile> ParseBvh(std::string_view text, const std::string& source) {
 }
 
 Result<BvhFile> ReadBvh(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path.string() + ": cannot open");
-  std::stringstream text;
-  text << in.rdbuf();
-  return ParseBvh(text.str(), path.string());
+  Result<std::string> text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return ParseBvh(text.value(), path.string());
 }
 
 Eigen::Vector3d EulerZxyDegrees(const Eigen::Matrix3d& r) {

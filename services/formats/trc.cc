@@ -1,5 +1,6 @@
 // TRC text: parsing by key names and tab-separated cells, writing in OpenSim's layout.
 #include "services/formats/trc.h"
+#include "services/formats/text_file.h"
 
 #include <charconv>
 #include <cstdio>
@@ -138,11 +139,9 @@ Result<TrcFile> ParseTrc(std::string_view text, const std::string& source) {
 }
 
 Result<TrcFile> ReadTrc(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path.string() + ": cannot open");
-  std::stringstream text;
-  text << in.rdbuf();
-  return ParseTrc(text.str(), path.string());
+  Result<std::string> text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return ParseTrc(text.value(), path.string());
 }
 
 Result<std::string> SerializeTrc(const TrcFile& trc) {
@@ -192,12 +191,7 @@ Result<std::string> SerializeTrc(const TrcFile& trc) {
 Status WriteTrc(const std::filesystem::path& path, const TrcFile& trc) {
   Result<std::string> text = SerializeTrc(trc);
   if (!text.ok()) return text.status().WithContext(path.string());
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Unavailable(path.string() + ": cannot open for writing");
-  out << text.value();
-  out.close();
-  if (!out) return DataLoss(path.string() + ": write failed");
-  return Status::Ok();
+  return WriteTextFile(path, text.value());
 }
 
 TrcFile TrcFromC3d(const C3dFile& c3d) {

@@ -3,16 +3,6 @@
 find_library(CLIQUER_LIBRARY NAMES cliquer REQUIRED)
 find_path(CLIQUER_INCLUDE_DIR cliquer/cliquer.h REQUIRED)
 
-# The marker distance tables live in services/model (shared with the calibrator); until
-# mocap_model compiles them itself they are built here.
-get_target_property(MOCAP_MODEL_SOURCES mocap_model SOURCES)
-if(NOT "marker_distance_tables.cc" IN_LIST MOCAP_MODEL_SOURCES)
-  add_library(mocap_model_distance_tables STATIC
-    ${CMAKE_SOURCE_DIR}/services/model/marker_distance_tables.cc)
-  target_link_libraries(mocap_model_distance_tables PUBLIC mocap_model)
-  set(MOCAP_TRACKER_TABLES mocap_model_distance_tables)
-endif()
-
 add_library(mocap_tracker STATIC
   actor_model.cc
   classification_graph.cc
@@ -24,8 +14,7 @@ add_library(mocap_tracker STATIC
   sdls_ik.cc
   skeleton_tracker.cc
   tracker_options.cc)
-target_link_libraries(mocap_tracker PUBLIC mocap_model ${MOCAP_TRACKER_TABLES} mocap_base
-  Eigen3::Eigen)
+target_link_libraries(mocap_tracker PUBLIC mocap_model mocap_base Eigen3::Eigen)
 target_include_directories(mocap_tracker PUBLIC ${CMAKE_SOURCE_DIR})
 
 # libcliquer, for comparison with our solver (benchmark, tests); the tracker does not use it.

@@ -4,20 +4,108 @@
 #include <fstream>
 #include <optional>
 
+#include "services/formats/bvh.h"
 #include "services/formats/c3d.h"
 #include "services/model/skeleton_io.h"
 #include "skeleton_tracker/skeleton_tracker.h"
 
 namespace mocap::tracker {
+namespace {
+
+// One actor's motion as BVH, a frame per tracked frame. A BVH joint's rotation turns a frame
+// parallel to the world at rest, while a bone frame of the model carries its rest rotation; with
+// R_b the bone's rest rotation in the world (the product of rest_rotation down the chain) and
+// W_b its world rotation in a frame, the BVH joint's world rotation is G_b = W_b R_b^T and its
+// channel rotation G_parent^T G_b. Everything goes through the Z-up -> Y-up change C and into cm.
+class BvhRecorder {
+ public:
+  BvhRecorder(const model::Skeleton& skeleton, double frame_time_s) : skeleton_(skeleton) {
+    const int bones = skeleton.bone_count();
+    rest_world_.resize(bones);
+    global_.resize(bones);
+    bvh_joint_.assign(bones, -1);
+    bvh_.frame_time_s = frame_time_s;
+    for (int b = 0; b < bones; ++b) {
+      const model::BoneDef& bone = skeleton.bone(b);
+      const Eigen::Matrix3d rest = bone.rest_rotation.normalized().toRotationMatrix();
+      rest_world_[b] = bone.parent < 0 ? rest : Eigen::Matrix3d(rest_world_[bone.parent] * rest);
+    }
+    for (int b = 0; b < bones; ++b)
+      if (skeleton.bone(b).parent < 0) AddJoint(b);
+  }
+
+  void Add(const ActorFrame& frame) {
+    const Eigen::Matrix3d c = formats::ZUpToYUp();
+    std::vector<double>& row = bvh_.frames.emplace_back();
+    row.reserve(bvh_.ChannelCount());
+    for (int b : order_) {
+      const model::BoneDef& bone = skeleton_.bone(b);
+      global_[b] = frame.world_from_bone[b].rotation() * rest_world_[b].transpose();
+      const Eigen::Matrix3d local =
+          bone.parent < 0 ? global_[b] : Eigen::Matrix3d(global_[bone.parent].transpose() * global_[b]);
+      if (bone.parent < 0) {
+        const Eigen::Vector3d x = 100.0 * c * frame.world_from_bone[b].translation();
+        row.insert(row.end(), {x.x(), x.y(), x.z()});
+      }
+      const Eigen::Vector3d zxy = formats::EulerZxyDegrees(c * local * c.transpose());
+      row.insert(row.end(), {zxy.x(), zxy.y(), zxy.z()});
+    }
+  }
+
+  const formats::BvhFile& file() const { return bvh_; }
+
+ private:
+  // Appends bone `b` and, depth first, its children.
+  void AddJoint(int b) {
+    const model::BoneDef& bone = skeleton_.bone(b);
+    const Eigen::Matrix3d c = formats::ZUpToYUp();
+    const int parent = bone.parent < 0 ? -1 : bvh_joint_[bone.parent];
+    const Eigen::Vector3d offset =
+        bone.parent < 0 ? Eigen::Vector3d::Zero()
+                        : Eigen::Vector3d(100.0 * c * rest_world_[bone.parent] * bone.rest_offset);
+    bvh_joint_[b] = static_cast<int>(bvh_.joints.size());
+    order_.push_back(b);
+    bvh_.joints.push_back(formats::MakeBvhJoint(bone.name, parent, offset, bone.parent < 0));
+    if (bone.children.empty()) bvh_.joints.back().end_site = 100.0 * c * EndDirection(b);
+    for (int child : bone.children) AddJoint(child);
+  }
+
+  // A leaf's far end in world axes at rest: towards its markers' centroid, else on along the
+  // parent-to-joint direction, at the bone's length (10 cm when it has none).
+  Eigen::Vector3d EndDirection(int b) const {
+    const model::BoneDef& bone = skeleton_.bone(b);
+    Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+    for (int m : bone.markers) direction += skeleton_.marker(m).offset;
+    direction = rest_world_[b] * direction;
+    if (direction.norm() < 1e-6 && bone.parent >= 0)
+      direction = rest_world_[bone.parent] * bone.rest_offset;
+    if (direction.norm() < 1e-6) direction = Eigen::Vector3d::UnitZ();
+    const double length = bone.length_m > 0 ? bone.length_m : 0.1;
+    return direction.normalized() * length;
+  }
+
+  const model::Skeleton& skeleton_;
+  std::vector<Eigen::Matrix3d> rest_world_, global_;
+  std::vector<int> bvh_joint_;  // per bone: its BVH joint
+  std::vector<int> order_;      // per BVH joint: its bone
+  formats::BvhFile bvh_;
+};
+
+}  // namespace
+
+std::filesystem::path BvhPathForActor(const std::filesystem::path& bvh, const std::string& actor,
+                                      int actor_count) {
+  if (actor_count <= 1) return bvh;
+  std::filesystem::path out = bvh;
+  out.replace_extension();
+  out += "." + actor + ".bvh";
+  return out;
+}
 
 Status RunBatch(const BatchOptions& options, BatchSummary* summary) {
   const auto start = std::chrono::steady_clock::now();
   *summary = {};
   if (options.skeletons.empty()) return InvalidArgument("mocap-tracker: no --skeleton given");
-  if (!options.output_bvh.empty())
-    return FailedPrecondition(options.output_bvh.string() +
-                              ": BVH output needs the BVH writer of services/formats, which this "
-                              "build does not have yet");
   std::vector<model::Skeleton> skeletons;
   for (const auto& path : options.skeletons) {
     Result<model::Skeleton> s = model::ReadSkeleton(path);
@@ -47,6 +135,13 @@ Status RunBatch(const BatchOptions& options, BatchSummary* summary) {
   for (const auto& s : skeletons)
     for (const auto& m : s.markers()) out_labels.push_back(s.name() + ":" + m.name);
   std::vector<std::vector<std::optional<Eigen::Vector3d>>> out_frames;
+  std::vector<BvhRecorder> bvh;
+  if (!options.output_bvh.empty()) {
+    if (!(c3d->point_rate_hz > 0))
+      return InvalidArgument(options.input.string() + ": POINT:RATE " +
+                             std::to_string(c3d->point_rate_hz) + " gives no BVH frame time");
+    for (const auto& s : skeletons) bvh.emplace_back(s, 1.0 / c3d->point_rate_hz);
+  }
 
   const int actors = static_cast<int>(skeletons.size());
   summary->actors.resize(actors);
@@ -85,6 +180,7 @@ Status RunBatch(const BatchOptions& options, BatchSummary* summary) {
       const ActorFrame& af = frame.actors[a];
       summary->tracked_frames[a] += af.tracking;
       summary->labelled_markers[a] += af.labelled;
+      if (!bvh.empty()) bvh[a].Add(af);
       if (joints.is_open())
         for (int b = 0; b < skeletons[a].bone_count(); ++b) {
           const Eigen::Vector3d x = af.world_from_bone[b].translation();
@@ -115,6 +211,10 @@ Status RunBatch(const BatchOptions& options, BatchSummary* summary) {
     o.first_frame = c3d->first_frame;
     const formats::C3dFile out = formats::MakeMarkerC3d(out_labels, c3d->point_rate_hz, out_frames, o);
     if (Status s = formats::WriteC3d(options.output_c3d, out); !s.ok()) return s;
+  }
+  for (int a = 0; a < static_cast<int>(bvh.size()); ++a) {
+    const std::filesystem::path path = BvhPathForActor(options.output_bvh, skeletons[a].name(), actors);
+    if (Status s = formats::WriteBvh(path, bvh[a].file()); !s.ok()) return s;
   }
   summary->seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

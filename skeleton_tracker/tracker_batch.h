@@ -9,7 +9,13 @@
 //   OUT.c3d one point per model marker per actor, labelled <skeleton>:<marker> (the colon is
 //           the usual C3D subject prefix, as in "Male:LFHD"), in mm, float; the measured point
 //           where the marker was labelled, missing (residual -1) where it was occluded, so the
-//           file holds measurements only, never the model's virtual markers.
+//           file holds measurements only, never the model's virtual markers;
+//   OUT.bvh one BVH per actor (BvhPathForActor: OUT.bvh itself for one actor, OUT.<skeleton>.bvh
+//           for several), one frame per input frame: the skeleton's bones as BVH joints in
+//           depth-first order, Y up, centimetres (see services/formats/bvh.h). Every BVH joint
+//           frame is parallel to the world at rest (offsets are the rest pose turned into world
+//           axes), so the file's forward kinematics reproduces J.csv's joint centres; a leaf's
+//           End Site points along its markers (or on along its parent) by the bone's length.
 #pragma once
 
 #include <filesystem>
@@ -46,6 +52,12 @@ struct BatchSummary {
   double mean_frame_us = 0;
   double worst_frame_us = 0;
 };
+
+// Where the BVH of `actor` goes when the batch tracks `actor_count` actors and --bvh is `bvh`:
+// `bvh` itself for one actor; for several, the extension replaced by .<actor>.bvh
+// (take.bvh -> take.alice.bvh, take.bob.bvh).
+std::filesystem::path BvhPathForActor(const std::filesystem::path& bvh, const std::string& actor,
+                                      int actor_count);
 
 // Runs the batch. Errors name the file (unreadable skeleton, C3D, an output that cannot be
 // written); a frame the tracker refuses is counted in the summary, not fatal.

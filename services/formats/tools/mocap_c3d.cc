@@ -1,17 +1,29 @@
-// mocap-c3d: look inside a C3D file.
+// mocap-c3d: look inside a C3D file, or play it onto the bus.
 //
 //   mocap-c3d info FILE [--json]
+//   mocap-c3d play FILE [--rate X] [--loop] [--seed N | --no-shuffle] [--wait-subscriber S]
+//                  [--bus-pub ENDPOINT] [service flags]
 //
 // `info` prints markers, labels, rate, frames, first frame, units, the fraction of missing
 // samples and the analog channels; with --json one object with the keys of the batch-tool
 // contract: markers, labels, frames, rate, first_frame, units, missing_fraction, analog_channels.
 // Warnings about a malformed file go to stderr; a file that cannot be read exits 1.
+//
+// `play` is a service (name "c3d-play", heartbeat on `status.c3d-play`) that publishes every
+// frame of the file on `markers` as a mocap.v1.MarkerFrame, in real time at the file's rate times
+// --rate: the valid points only, in metres, labels dropped, shuffled anew in every frame (see
+// c3d_marker_frames.h). Frame numbers are the 0-based frame index (they keep counting with
+// --loop); capture time is the wall time of publication.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "services/formats/c3d.h"
+#include "services/formats/tools/c3d_marker_frames.h"
+#include "services/runtime/clock.h"
+#include "services/runtime/service.h"
 
 namespace {
 
@@ -62,10 +74,113 @@ int Info(const std::string& path, bool json) {
   return 0;
 }
 
+int Fail(const std::string& message) {
+  std::cerr << "mocap-c3d play: " << message << "\n";
+  return 2;
+}
+
+struct PlayFlags {
+  std::string path;
+  double rate = 1;
+  bool loop = false;
+  uint64_t seed = 1;
+  bool no_shuffle = false;
+  double wait_subscriber_s = 0;
+  double hold_s = 0.5;
+};
+
+// Waits for a subscription while still answering control requests and signals. False when the
+// service was stopped meanwhile.
+bool WaitForSubscriber(mocap::runtime::Service& service, double seconds) {
+  const int64_t deadline = mocap::runtime::MonotonicNs() + static_cast<int64_t>(seconds * 1e9);
+  while (mocap::runtime::MonotonicNs() < deadline) {
+    if (service.bus().WaitForSubscriber(std::chrono::milliseconds(50))) return true;
+    if (!service.Poll(std::chrono::nanoseconds(0))) return false;
+  }
+  std::fprintf(stderr, "mocap-c3d play: no subscriber after %g s, playing anyway\n", seconds);
+  return true;
+}
+
+int Play(int argc, char** argv) {
+  mocap::runtime::Service::Options service_options;
+  service_options.name = "c3d-play";
+  service_options.description = "mocap-c3d play: a C3D file's points on `markers`, in real time";
+  service_options.stage = "c3d-play";
+  mocap::runtime::Service service(service_options);
+  PlayFlags f;
+  CLI::App& cli = service.cli();
+  cli.add_option("FILE", f.path, "C3D file")->required()->check(CLI::ExistingFile);
+  cli.add_option("--rate", f.rate, "playback speed: the file's rate times this")->capture_default_str();
+  cli.add_flag("--loop", f.loop, "start over at the end (frame numbers keep counting)");
+  cli.add_option("--seed", f.seed, "seed of the per-frame shuffle of the points")->capture_default_str();
+  cli.add_flag("--no-shuffle", f.no_shuffle,
+               "valid points in POINT order, as the tracker's batch mode reads them");
+  cli.add_option("--wait-subscriber", f.wait_subscriber_s,
+                 "seconds to wait for a subscriber before the first frame (0: start at once)")
+      ->capture_default_str();
+  cli.add_option("--hold", f.hold_s, "seconds to keep the bus open after the last frame")
+      ->capture_default_str();
+  if (std::optional<int> exit = service.Init(argc, argv)) return *exit;
+  if (!(f.rate > 0 && f.rate <= 1000)) return Fail("--rate " + std::to_string(f.rate) + " out of range (0..1000]");
+  if (!(f.wait_subscriber_s >= 0 && f.hold_s >= 0)) return Fail("--wait-subscriber and --hold must be >= 0");
+
+  mocap::formats::C3dReadOptions read_options;
+  read_options.read_analog = false;
+  auto file = mocap::formats::ReadC3d(f.path, read_options);
+  if (!file.ok()) return Fail(file.status().message());
+  for (const auto& warning : file->warnings) std::cerr << "warning: " << warning << "\n";
+  if (file->frame_count <= 0) return Fail(f.path + ": no frames");
+  if (!(file->point_rate_hz > 0)) return Fail(f.path + ": POINT:RATE " + std::to_string(file->point_rate_hz) + " is not a rate");
+
+  auto markers = service.Advertise<mocap::v1::MarkerFrame>("markers");
+  mocap::formats::C3dMarkerFrames frames(*file, {.shuffle = !f.no_shuffle, .seed = f.seed});
+  std::printf("mocap-c3d play: %s, %d frames at %g Hz, %d points, playing at %g x on `markers` at %s\n",
+              f.path.c_str(), file->frame_count, file->point_rate_hz, file->point_count, f.rate,
+              service.bus_endpoints().empty() ? "?" : service.bus_endpoints().front().c_str());
+  std::fflush(stdout);
+  if (f.wait_subscriber_s > 0 && !WaitForSubscriber(service, f.wait_subscriber_s)) return 0;
+
+  const int64_t period_ns = static_cast<int64_t>(1e9 / (file->point_rate_hz * f.rate));
+  int64_t published = 0, late = 0;
+  service.OnStatus([&](mocap::v1::ServiceStatus* status) {
+    status->set_message("frame " + std::to_string(published) + " of " +
+                        std::to_string(file->frame_count) + ", late " + std::to_string(late));
+  });
+  mocap::v1::MarkerFrame message;
+  const int64_t start = mocap::runtime::MonotonicNs();
+  bool stopped = false;
+  for (;;) {
+    const int frame = static_cast<int>(published % file->frame_count);
+    if (published > 0 && frame == 0 && !f.loop) break;
+    const int64_t due = start + published * period_ns;
+    const int64_t now = mocap::runtime::MonotonicNs();
+    if (now < due) {
+      if (!service.Poll(std::chrono::nanoseconds(due - now))) { stopped = true; break; }
+      continue;
+    }
+    if (now - due > period_ns) ++late;
+    if (service.producing()) {
+      frames.Fill(frame, published, mocap::runtime::WallTimeNs(), &message);
+      markers.Publish(message);
+    }
+    ++published;
+    if (!service.Poll(std::chrono::nanoseconds(0))) { stopped = true; break; }
+  }
+  // The bus closes without lingering: give the last frames time to leave.
+  const int64_t hold_until = mocap::runtime::MonotonicNs() + static_cast<int64_t>(f.hold_s * 1e9);
+  while (!stopped && mocap::runtime::MonotonicNs() < hold_until)
+    if (!service.Poll(std::chrono::milliseconds(20))) break;
+  std::printf("mocap-c3d play: published %lld frames (%lld late)\n", static_cast<long long>(published),
+              static_cast<long long>(late));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Look inside C3D marker files"};
+  // `play` is a service with the common flags; its parser is the service's, not the one below.
+  if (argc >= 2 && std::strcmp(argv[1], "play") == 0) return Play(argc - 1, argv + 1);
+  CLI::App app{"Look inside C3D marker files, or play them onto the bus"};
   app.require_subcommand(1);
 
   std::string info_path;
@@ -74,8 +189,9 @@ int main(int argc, char** argv) {
   info->add_option("FILE", info_path, "C3D file")->required()->check(CLI::ExistingFile);
   info->add_flag("--json", json, "one JSON object on stdout");
 
-  // `play FILE [--rate X]` (publishing frames on the markers topic) joins here once the bus
-  // runtime exists; this tool stays free of the bus until then.
+  // Listed for --help; handled above by Play().
+  app.add_subcommand("play", "publish every frame on `markers` in real time (see play --help)")
+      ->allow_extras();
 
   CLI11_PARSE(app, argc, argv);
   if (info->parsed()) return Info(info_path, json);

@@ -13,6 +13,23 @@
 #include "skeleton_tracker/skeleton_tracker.h"
 
 namespace mocap::tracker {
+namespace {
+
+int64_t Nanoseconds(double us) { return static_cast<int64_t>(us * 1000); }
+
+// The core's time per stage of this frame, into the heartbeat's latency table ("track" is the
+// whole frame, "track.<stage>" its parts, as in TrackerSummary).
+void RecordStageTimes(const TrackerSummary& s, runtime::Service& service) {
+  service.RecordLatency("track", Nanoseconds(s.total_us));
+  service.RecordLatency("track.prepare", Nanoseconds(s.prepare_us));
+  service.RecordLatency("track.prediction", Nanoseconds(s.prediction_us));
+  service.RecordLatency("track.clique_search", Nanoseconds(s.clique_search_us));
+  service.RecordLatency("track.pruning", Nanoseconds(s.pruning_us));
+  service.RecordLatency("track.fill_in", Nanoseconds(s.fill_in_us));
+  service.RecordLatency("track.posture", Nanoseconds(s.posture_us));
+}
+
+}  // namespace
 
 int RunTrackerService(int argc, const char* const* argv) {
   runtime::Service::Options service_options;
@@ -63,7 +80,7 @@ int RunTrackerService(int argc, const char* const* argv) {
           service.SetMessage("frame " + std::to_string(markers.header().frame_number()) + ": " +
                              status.message());
         }
-        service.RecordLatency("track", static_cast<int64_t>(frame.summary.total_us * 1000));
+        RecordStageTimes(frame.summary, service);
         for (size_t a = 0; a < skeletons.size(); ++a) {
           tracked[a] += frame.actors[a].tracking;
           ToSkeletonPose(skeletons[a], frame.actors[a], markers.header(), &poses[a]);

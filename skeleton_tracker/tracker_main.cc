@@ -2,7 +2,8 @@
 // C3D file; without, as the live service (subscribes to `markers`, publishes `pose.<actor>`).
 //
 //   mocap-tracker --skeleton actor1.skeleton.json --skeleton actor2.skeleton.json
-//       --input take.c3d --labels L.csv --joints J.csv --output labelled.c3d
+//       --input take.c3d --labels L.csv --joints J.csv --output labelled.c3d --bvh take.bvh
+// (two actors: take.actor1.bvh and take.actor2.bvh; see tracker_batch.h)
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -28,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--labels", labels, "batch: write frame,point,marker CSV");
   app.add_option("--joints", joints, "batch: write frame,joint,x,y,z,valid CSV");
   app.add_option("--output", output, "batch: write labelled C3D (<skeleton>:<marker>)");
-  app.add_option("--bvh", bvh, "batch: write BVH");
+  app.add_option("--bvh", bvh, "batch: write BVH (Y up, cm); several actors: OUT.<skeleton>.bvh each");
   CLI11_PARSE(app, argc, argv);
   for (const auto& s : skeletons) options.skeletons.emplace_back(s);
   options.input = input;

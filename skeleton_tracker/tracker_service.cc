@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
 #include <iostream>
 
 #include "mocap/v1/markers.pb.h"
@@ -42,38 +43,24 @@ int RunTrackerService(int argc, const char* const* argv) {
                            "skeleton file (<actor>.skeleton.json), one per actor")->required();
   if (std::optional<int> exit = service.Init(argc, argv)) return *exit;
 
+  // Subscribe before building the tracker (its distance tables take a while): the subscription
+  // then reaches the publishers meanwhile, and frames sent once this process has logged its
+  // endpoints are not lost to ZeroMQ's slow joiner. Nothing is delivered before Run().
   std::vector<model::Skeleton> skeletons;
-  for (const std::string& path : skeleton_files) {
-    Result<model::Skeleton> s = model::ReadSkeleton(path);
-    if (!s.ok()) {
-      std::cerr << "mocap-tracker: " << s.status().message() << "\n";
-      return 2;
-    }
-    skeletons.push_back(std::move(s).value());
-    skeletons.back().set_name(model::SkeletonNameFromPath(path));
-  }
-  Result<std::unique_ptr<SkeletonTracker>> created = SkeletonTracker::Create(skeletons);
-  if (!created.ok()) {
-    std::cerr << "mocap-tracker: " << created.status().message() << "\n";
-    return 2;
-  }
-  SkeletonTracker& tracker = *created.value();
+  std::unique_ptr<SkeletonTracker> tracker;
   std::vector<runtime::Publisher<v1::SkeletonPose>> publishers;
-  std::vector<v1::SkeletonPose> poses(skeletons.size());
-  for (const model::Skeleton& s : skeletons)
-    publishers.push_back(service.Advertise<v1::SkeletonPose>("pose." + s.name()));
-
+  std::vector<v1::SkeletonPose> poses;
   std::vector<Eigen::Vector3d> points;
   TrackedFrame frame;
   uint64_t frames = 0, refused = 0;
-  std::vector<uint64_t> tracked(skeletons.size(), 0);
+  std::vector<uint64_t> tracked;
   service.subscriber().On<v1::MarkerFrame>(
       "markers", [&](const v1::MarkerFrame& markers, const runtime::Delivery&) {
-        if (!service.producing()) return;
+        if (!service.producing() || !tracker) return;
         points.resize(markers.markers_size());
         for (int i = 0; i < markers.markers_size(); ++i)
           points[i] = model::ToEigen(markers.markers(i).position());
-        const Status status = tracker.Track(points, &frame);
+        const Status status = tracker->Track(points, &frame);
         ++frames;
         if (!status.ok()) {
           ++refused;
@@ -90,8 +77,33 @@ int RunTrackerService(int argc, const char* const* argv) {
           service.RecordLatency("capture->tracker",
                                 runtime::WallTimeNs() - markers.header().capture_time_ns());
       });
+
+  for (const std::string& path : skeleton_files) {
+    Result<model::Skeleton> s = model::ReadSkeleton(path);
+    if (!s.ok()) {
+      std::cerr << "mocap-tracker: " << s.status().message() << "\n";
+      return 2;
+    }
+    skeletons.push_back(std::move(s).value());
+    skeletons.back().set_name(model::SkeletonNameFromPath(path));
+  }
+  Result<std::unique_ptr<SkeletonTracker>> created = SkeletonTracker::Create(skeletons);
+  if (!created.ok()) {
+    std::cerr << "mocap-tracker: " << created.status().message() << "\n";
+    return 2;
+  }
+  tracker = std::move(created).value();
+  poses.resize(skeletons.size());
+  tracked.assign(skeletons.size(), 0);
+  std::string names;
+  for (const model::Skeleton& s : skeletons) {
+    publishers.push_back(service.Advertise<v1::SkeletonPose>("pose." + s.name()));
+    names += (names.empty() ? "" : ", ") + s.name() + " (" + std::to_string(s.marker_count()) + " markers)";
+  }
+  std::printf("mocap-tracker: tracking %s: `markers` in, `pose.<actor>` out\n", names.c_str());
+  std::fflush(stdout);
   service.OnReset([&] {
-    tracker.Reset();
+    tracker->Reset();
     return Status::Ok();
   });
   service.OnStatus([&](v1::ServiceStatus* status) {

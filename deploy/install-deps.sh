@@ -13,6 +13,8 @@ packages=(
   nlohmann-json3-dev libcli11-dev libyaml-cpp-dev libcliquer-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3
+  # The BVH import test runs Blender headless (about 100 MB, two minutes to install).
+  blender
 )
 
 missing=()

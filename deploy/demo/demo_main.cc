@@ -7,7 +7,9 @@
 //      names onto the studio's (majority vote, as for real recordings);
 //   4. `mocap-tracker` runs live on the bus while `mocap-sim <motion> --live` publishes the
 //      actors' markers in real time; the demo subscribes to both and scores every pose against
-//      the studio's truth: rates, latency, labelling accuracy, joint-centre error.
+//      the studio's truth: rates, latency per stage (capture -> studio publish -> tracker
+//      publish, and the tracker's own stages from its heartbeat), labelling accuracy,
+//      joint-centre error.
 // With --headless it prints plain lines and, last, one JSON object (DESIGN.md's contract).
 #include <signal.h>
 #include <unistd.h>
@@ -17,6 +19,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -25,6 +28,7 @@
 #include "deploy/demo/live_scorer.h"
 #include "mocap/v1/markers.pb.h"
 #include "mocap/v1/pose.pb.h"
+#include "mocap/v1/status.pb.h"
 #include "services/base/child_process.h"
 #include "services/model/skeleton_io.h"
 #include "services/runtime/bus.h"
@@ -135,8 +139,21 @@ struct LiveCounts {
   uint64_t drops = 0;
 };
 
-void PrintProgress(double t, const LiveCounts& counts, const LiveScore& score, double dt,
-                   LiveCounts* last) {
+// The tracker's time per frame and per stage (p50 over its last heartbeat interval), in ms,
+// stage names without the "track." prefix ("track" itself is "total").
+using StageTimes = std::map<std::string, double>;
+
+StageTimes TrackerStageTimes(const v1::ServiceStatus& status) {
+  StageTimes times;
+  for (const v1::StageLatency& l : status.latencies()) {
+    if (l.stage() == "track") times["total"] = l.p50_ms();
+    else if (l.stage().rfind("track.", 0) == 0) times[l.stage().substr(6)] = l.p50_ms();
+  }
+  return times;
+}
+
+void PrintProgress(double t, const LiveCounts& counts, const LiveScore& score,
+                   const StageTimes& tracker_stages, double dt, LiveCounts* last) {
   const auto latency = score.latency.Summarise();
   std::cout << std::fixed << std::setprecision(1) << "t=" << t << " s  markers "
             << (counts.marker_frames - last->marker_frames) / dt << " Hz  poses "
@@ -145,6 +162,11 @@ void PrintProgress(double t, const LiveCounts& counts, const LiveScore& score, d
             << Percent(score.label_accuracy()) << "  ghosts unlabelled "
             << Percent(score.ghosts_unlabelled()) << "  joints " << std::setprecision(1)
             << score.joint_error_mm() << " mm  drops " << counts.drops << std::endl;
+  std::cout << std::setprecision(2) << "        stages p50: capture->studio "
+            << score.capture_to_studio.Summarise().p50_ms << " ms, studio->tracker "
+            << score.studio_to_tracker.Summarise().p50_ms << " ms; tracker";
+  for (const auto& [stage, ms] : tracker_stages) std::cout << " " << stage << " " << ms;
+  std::cout << " ms" << std::endl;
   *last = counts;
 }
 
@@ -193,6 +215,11 @@ int RunDemo(const DemoOptions& o) {
     last_marker_frame = f.header().frame_number();
     scorer.CloseFrame(last_marker_frame - 30);  // poses of older frames are in by now
   });
+  StageTimes tracker_stages;
+  subscriber.value()->On<v1::ServiceStatus>("status.tracker", [&](const v1::ServiceStatus& st, const runtime::Delivery&) {
+    StageTimes times = TrackerStageTimes(st);
+    if (!times.empty()) tracker_stages = std::move(times);
+  });
   subscriber.value()->On<v1::SkeletonPose>("pose.", [&](const v1::SkeletonPose& p, const runtime::Delivery& d) {
     ++counts.poses;
     counts.drops += d.gap;
@@ -208,7 +235,7 @@ int RunDemo(const DemoOptions& o) {
             << " for " << o.seconds << " s" << std::endl;
   // The tracker must be listening before the studio starts its clock, or the first frames go
   // to nobody.
-  if (!tracker.WaitForOutput("subscriber connected to", 20s)) {
+  if (!tracker.WaitForOutput("mocap-tracker: tracking", 60s)) {
     std::cerr << "mocap-demo: mocap-tracker exited:\n" << tracker.Stderr() << std::endl;
     return 1;
   }
@@ -232,7 +259,7 @@ int RunDemo(const DemoOptions& o) {
       last_pose_time = now;
     }
     if (now - last_print >= 1s) {
-      PrintProgress(SecondsSince(start), counts, scorer.score(),
+      PrintProgress(SecondsSince(start), counts, scorer.score(), tracker_stages,
                     std::chrono::duration<double>(now - last_print).count(), &last);
       last_print = now;
     }
@@ -254,11 +281,14 @@ int RunDemo(const DemoOptions& o) {
 
   const LiveScore& score = scorer.score();
   const auto latency = score.latency.Summarise();
+  nlohmann::json stages = {{"capture->studio", score.capture_to_studio.Summarise().p50_ms},
+                           {"studio->tracker", score.studio_to_tracker.Summarise().p50_ms}};
+  for (const auto& [stage, ms] : tracker_stages) stages["tracker." + stage] = ms;
   nlohmann::json result = {
       {"frames", {{"studio", counts.marker_frames}, {"tracker", counts.poses}, {"expected", live->frame_count}}},
       {"drops", counts.drops},
       {"latency_ms", {{"p50", latency.p50_ms}, {"p99", latency.p99_ms}, {"max", latency.max_ms},
-                      {"measured_to", "tracker publish"}}},
+                      {"measured_to", "tracker publish"}, {"stages_p50", stages}}},
       {"label_accuracy", score.label_accuracy()},
       {"ghosts_unlabelled", score.ghosts_unlabelled()},
       {"joint_error_mm", score.joint_error_mm()},

@@ -11,10 +11,16 @@ void LiveScorer::Add(const v1::SkeletonPose& pose, int64_t receive_time_ns) {
   ++score_.poses;
   const int64_t frame = pose.header().frame_number();
   if (frame < 0 || frame >= scenario_.frame_count) return;
-  int64_t published = receive_time_ns;
-  for (const auto& stage : pose.header().stages())
+  int64_t published = receive_time_ns, studio = 0;
+  for (const auto& stage : pose.header().stages()) {
     if (stage.stage() == "tracker") published = stage.publish_time_ns();
+    if (stage.stage() == "sim") studio = stage.publish_time_ns();
+  }
   score_.latency.Add(published - pose.header().capture_time_ns());
+  if (studio > 0) {
+    score_.capture_to_studio.Add(studio - pose.header().capture_time_ns());
+    score_.studio_to_tracker.Add(published - studio);
+  }
 
   const ActorMapping* mapping = nullptr;
   for (const auto& m : mappings_)

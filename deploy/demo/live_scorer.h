@@ -38,6 +38,10 @@ struct LiveScore {
   int64_t joint_samples = 0;
   double joint_error_sum_m = 0;
   runtime::LatencyHistogram latency;  // capture time -> tracker publish
+  // The same, per stage: capture -> studio publish, studio publish -> tracker publish (bus
+  // transport, queueing and the tracker's work on the frame).
+  runtime::LatencyHistogram capture_to_studio;
+  runtime::LatencyHistogram studio_to_tracker;
 
   double label_accuracy() const {
     return present_markers ? double(labelled_right) / present_markers : 0;

@@ -1,0 +1,82 @@
+// `mocap-demo --headless --seconds N --actors 2`: two actors calibrated from their gym motion on
+// the spot and tracked live on the bus. The run must end well and its last line must be
+// DESIGN.md's JSON summary with sane values: frames through every stage, no drops, latencies,
+// scores in range. Accuracy thresholds are the tracker's and calibrator's tests, not this one.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "services/runtime/bus.h"
+#include "tests/util/child_process.h"
+#include "tests/util/test_paths.h"
+
+namespace mocap::testing {
+namespace {
+
+using namespace std::chrono_literals;
+
+// A loopback port with nothing on it now; the demo takes it, +1, +50 and +51.
+int FreePort() {
+  runtime::PublishSocket::Options options;
+  auto probe = runtime::PublishSocket::Bind(options);
+  if (!probe.ok()) return 23000;
+  const std::string e = probe.value()->endpoints().front();
+  return std::stoi(e.substr(e.rfind(':') + 1));
+}
+
+std::string LastLine(const std::string& text) {
+  std::istringstream in(text);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  return last;
+}
+
+TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
+  const int port = FreePort();
+  const std::filesystem::path work = ScratchDir() / "demo";
+  const RunResult demo = mocap::testing::Run(Binary("mocap-demo"),
+                             {"--headless", "--seconds", "4", "--actors", "2", "--work", work.string(),
+                              "--port", std::to_string(port)},
+                             600s);
+  ASSERT_EQ(demo.exit_code, 0) << demo.out << demo.err;
+  // While it runs it prints rates, per-stage latency and labelling accuracy.
+  EXPECT_NE(demo.out.find("markers "), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("stages p50"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("labels "), std::string::npos) << demo.out;
+  for (const std::string actor : {"actor1", "actor2"})
+    EXPECT_TRUE(std::filesystem::exists(work / (actor + ".skeleton.json"))) << actor;
+
+  const nlohmann::json j = nlohmann::json::parse(LastLine(demo.out), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << "last line is not JSON:\n" << demo.out;
+  for (const char* key : {"frames", "drops", "latency_ms", "label_accuracy", "joint_error_mm"})
+    ASSERT_TRUE(j.contains(key)) << key << " missing from " << j.dump();
+  const int64_t expected = j["frames"]["expected"];
+  EXPECT_EQ(expected, 4 * 120);
+  // The studio starts its clock without waiting for subscribers (mocap-sim --live has no
+  // --wait-subscriber), so a frame or two at the start may reach nobody; beyond that nothing may
+  // be lost between studio, tracker and the demo: two poses per frame, one per actor.
+  const int64_t studio = j["frames"]["studio"], poses = j["frames"]["tracker"];
+  EXPECT_LE(studio, expected);
+  EXPECT_GE(studio, expected - 12);
+  EXPECT_LE(poses, 2 * expected);
+  EXPECT_GE(poses, 2 * (expected - 12));
+  EXPECT_EQ(j["drops"].get<int64_t>(), 0);
+  EXPECT_EQ(j["actors"].get<int>(), 2);
+  EXPECT_EQ(j["tracker_exit"].get<int>(), 0);
+  const double p50 = j["latency_ms"]["p50"], p99 = j["latency_ms"]["p99"];
+  EXPECT_GT(p50, 0);
+  EXPECT_GE(p99, p50);
+  EXPECT_LT(p50, 1000) << "a second from capture to pose is not live";
+  EXPECT_TRUE(j["latency_ms"]["stages_p50"].contains("tracker.total")) << j.dump();
+  const double accuracy = j["label_accuracy"], joints = j["joint_error_mm"];
+  EXPECT_GE(accuracy, 0);
+  EXPECT_LE(accuracy, 1);
+  EXPECT_TRUE(std::isfinite(joints));
+  EXPECT_GE(joints, 0);
+}
+
+}  // namespace
+}  // namespace mocap::testing

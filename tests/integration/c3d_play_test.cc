@@ -136,7 +136,8 @@ TEST(C3dPlay, NoShuffleKeepsThePointOrderAndLoopKeepsCounting) {
   uint64_t drops = 0;
   const size_t count = file.frame_count + 50;
   const std::vector<Received> frames = Collect(player.bus, count, *player.process, 120s, &drops);
-  ASSERT_EQ(frames.size(), count) << "drops " << drops << "\n" << player.process->Stderr();
+  // One Poll may hand over several frames: the looping player can be ahead of `count`.
+  ASSERT_GE(frames.size(), count) << "drops " << drops << "\n" << player.process->Stderr();
   for (size_t k = 0; k < count; ++k) {
     ASSERT_EQ(frames[k].frame_number, static_cast<int64_t>(k));
     EXPECT_EQ(frames[k].points, ValidPoints(file, static_cast<int>(k % file.frame_count))) << k;

@@ -142,6 +142,18 @@ TEST(C3dPlay, NoShuffleKeepsThePointOrderAndLoopKeepsCounting) {
     ASSERT_EQ(frames[k].frame_number, static_cast<int64_t>(k));
     EXPECT_EQ(frames[k].points, ValidPoints(file, static_cast<int>(k % file.frame_count))) << k;
   }
+  // Its heartbeat tells how far it is and counts what it published on `markers`.
+  runtime::Subscriber::Options options;
+  options.endpoints = {player.bus};
+  auto status_sub = runtime::Subscriber::Connect(options).value();
+  v1::ServiceStatus status;
+  ASSERT_TRUE(WaitForHeartbeat(*status_sub, "c3d-play", 10s, &status));
+  EXPECT_EQ(status.message().rfind("frame ", 0), 0u) << status.message();
+  bool counted = false;
+  for (const v1::TopicStats& t : status.published())
+    counted |= t.topic() == "markers" && t.messages() >= count && t.drops() == 0;
+  EXPECT_TRUE(counted) << status.DebugString();
+
   // A looping player runs until told to stop; SIGTERM stops it within a second.
   const auto t0 = std::chrono::steady_clock::now();
   player.process->Signal(SIGTERM);

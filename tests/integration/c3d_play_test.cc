@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <csignal>
+#include <iostream>
 #include <map>
 
 #include "mocap/v1/markers.pb.h"
@@ -20,6 +21,7 @@ using namespace std::chrono_literals;
 struct Received {
   int64_t frame_number = 0;
   int64_t receive_ns = 0;
+  int64_t capture_ns = 0;
   std::vector<Eigen::Vector3d> points;
   std::vector<std::string> labels;
 };
@@ -39,6 +41,7 @@ std::vector<Received> Collect(const std::string& endpoint, size_t count, ChildPr
     Received& r = frames.emplace_back();
     r.frame_number = f.header().frame_number();
     r.receive_ns = d.receive_time_ns;
+    r.capture_ns = f.header().capture_time_ns();
     for (const v1::Marker& m : f.markers()) {
       r.points.emplace_back(m.position().x(), m.position().y(), m.position().z());
       r.labels.push_back(m.label());
@@ -120,10 +123,15 @@ TEST(C3dPlay, PublishesEveryFrameOfARecordingShuffledAtTheFileRate) {
   EXPECT_LT(frames[0].points[0].norm(), 20.0);
   EXPECT_GT(frames[0].points[0].norm(), 0.01);
 
-  // Real time at the file's rate times --rate, measured over the whole trial.
-  const double seconds = (frames.back().receive_ns - frames.front().receive_ns) * 1e-9;
-  const double rate = (file.frame_count - 1) / seconds;
-  EXPECT_NEAR(rate, file.point_rate_hz * speed, 0.05 * file.point_rate_hz * speed);
+  // Real time at the file's rate times --rate, over the whole trial: as stamped by the player
+  // (its capture times) and as seen by the subscriber (looser: a stall of the test process at
+  // either end shifts it).
+  const double target = file.point_rate_hz * speed;
+  const double stamped = (file.frame_count - 1) / ((frames.back().capture_ns - frames.front().capture_ns) * 1e-9);
+  const double received = (file.frame_count - 1) / ((frames.back().receive_ns - frames.front().receive_ns) * 1e-9);
+  std::cout << "rate " << stamped << " Hz stamped, " << received << " Hz received, target " << target << " Hz\n";
+  EXPECT_NEAR(stamped, target, 0.02 * target);
+  EXPECT_NEAR(received, target, 0.15 * target);
 }
 
 TEST(C3dPlay, NoShuffleKeepsThePointOrderAndLoopKeepsCounting) {

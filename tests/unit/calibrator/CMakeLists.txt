@@ -4,3 +4,6 @@ target_include_directories(mocap_calibrator_test_data PUBLIC ${CMAKE_SOURCE_DIR}
 
 mocap_add_test(NAME calibrator_test SOURCES calibrator_test.cc
   LIBS mocap_calibrator mocap_calibrator_test_data)
+
+mocap_add_test(NAME calibrator_labelling_sim_test SOURCES labelling_sim_test.cc
+  LIBS mocap_calibrator mocap_sim)

@@ -1,0 +1,126 @@
+// Marker labelling (calibration step 1) on the synthetic studio's gym motions, against the exact
+// identity of every point: full and partial marker sets, 0.5 mm noise, soft-tissue wobble, 20 %
+// occlusion with whole-limb dropouts up to 1 s, 5 % ghosts, points shuffled in every frame.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <random>
+#include <set>
+
+#include "calibrator/marker_labelling.h"
+#include "services/sim/scenario.h"
+
+namespace mocap::calibrator {
+namespace {
+
+struct LabellingScore {
+  int tracks = 0;
+  // Tracks whose majority truth is a ghost, and truth markers that own more than one track.
+  int ghost_tracks = 0, split_markers = 0;
+  // Points on a track that belong to the track's majority marker.
+  double purity = 0;
+  // Truth samples present in the cloud that ended up on their marker's track.
+  double recall = 0;
+};
+
+LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions& options,
+                     MarkerLabellingSummary* summary) {
+  PointCloudSequence clouds;
+  clouds.source = scenario.name;
+  clouds.rate_hz = scenario.rate_hz;
+  std::vector<std::vector<int>> truth(scenario.frame_count);
+  std::mt19937_64 rng(7);
+  for (int f = 0; f < scenario.frame_count; ++f) {
+    std::vector<const sim::ObservedPoint*> points;
+    for (const sim::ObservedPoint& p : scenario.observed[f]) points.push_back(&p);
+    std::shuffle(points.begin(), points.end(), rng);
+    std::vector<Eigen::Vector3d> cloud;
+    for (const sim::ObservedPoint* p : points) {
+      cloud.push_back(p->position);
+      truth[f].push_back(p->marker);
+    }
+    clouds.frames.push_back(std::move(cloud));
+  }
+  LabellingScore score;
+  Result<LabelledSequence> labelled = LabelMarkers(clouds, options, summary);
+  EXPECT_TRUE(labelled.ok()) << labelled.status().message();
+  if (!labelled.ok()) return score;
+  score.tracks = labelled->marker_count();
+  std::map<int, int> tracks_of_marker;
+  long long agree = 0, total = 0;
+  for (int m = 0; m < labelled->marker_count(); ++m) {
+    std::map<int, int> votes;
+    for (int f = 0; f < labelled->frame_count; ++f) {
+      if (!labelled->present(m, f)) continue;
+      const auto& cloud = clouds.frames[f];
+      for (size_t i = 0; i < cloud.size(); ++i)
+        if (cloud[i] == labelled->positions[m][f]) ++votes[truth[f][i]];
+    }
+    const auto best = std::max_element(votes.begin(), votes.end(), [](auto& a, auto& b) {
+      return a.second < b.second;
+    });
+    if (best == votes.end()) continue;
+    if (best->first < 0) ++score.ghost_tracks;
+    else ++tracks_of_marker[best->first];
+    agree += best->second;
+    for (const auto& [label, n] : votes) total += n;
+  }
+  for (const auto& [marker, n] : tracks_of_marker) score.split_markers += n > 1;
+  score.purity = total ? double(agree) / total : 0;
+  const int64_t present = scenario.summary.marker_samples - scenario.summary.missing_samples;
+  score.recall = present ? double(agree) / present : 0;
+  return score;
+}
+
+struct Case {
+  std::string markers;
+  uint64_t seed;
+};
+
+class LabellingGym : public ::testing::TestWithParam<Case> {};
+
+TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = GetParam().seed;
+  o.marker_set = GetParam().markers;
+  o.seconds = 20;
+  o.marker_noise_m = 0.0005;
+  o.ghost_rate = 0.05;
+  o.occlusion = 0.2;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  MarkerLabellingSummary summary;
+  const LabellingScore s = Label(scenario.value(), {}, &summary);
+  const int markers = scenario->actors[0].marker_count();
+  std::printf("%s seed %llu: %d markers, %d tracks (%d split markers, %d ghost tracks), purity "
+              "%.5f, recall %.4f, occlusion %.3f, fragments %d, joins %d+%d, dropped tracks %d\n",
+              GetParam().markers.c_str(), (unsigned long long)GetParam().seed, markers, s.tracks,
+              s.split_markers, s.ghost_tracks, s.purity, s.recall,
+              scenario->summary.occlusion_fraction(), summary.fragments, summary.rigidity_joins,
+              summary.continuity_joins, summary.dropped_tracks);
+  EXPECT_EQ(s.ghost_tracks, 0);
+  EXPECT_EQ(s.split_markers, 0);
+  EXPECT_EQ(s.tracks, markers);
+  EXPECT_GT(s.purity, 0.999);
+  // Calibration needs every marker over much of the motion, not every sample.
+  EXPECT_GT(s.recall, 0.6);
+}
+
+// Not met yet (2026-12-14): full41 seed 1: 61 tracks for 41 markers (19 markers split), purity
+// 0.971; full41 seed 2: 52 tracks, purity 0.990; upper seed 3: 50 tracks for 27, purity 0.880.
+// The fragment joiner relies on rigid partners seen in both fragments; whole-limb dropouts take
+// every partner away at once, and left/right mirror-symmetric placements (head, shoulders, waist)
+// give the same distances, so a mirrored join is as good as the right one. Kept, disabled, as the
+// open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
+                         ::testing::Values(Case{"full41", 1}, Case{"full41", 2},
+                                           Case{"upper", 3}),
+                         [](const auto& info) {
+                           return info.param.markers + "_" + std::to_string(info.param.seed);
+                         });
+
+}  // namespace
+}  // namespace mocap::calibrator

@@ -9,10 +9,11 @@
 //     prediction for a few frames with a growing gate, which bridges short dropouts. The result is
 //     a set of track fragments.
 //  2. Joining fragments after occlusions with the help of the distance-variation structure that
-//     the clustering step also uses: markers on one bone keep their distances, so a fragment b
-//     that starts after fragment a ended and has the same (rigid) distances to a's rigid partners
-//     is the same marker. Fragments that have no rigid partner (a bone with one marker) are joined
-//     when the reappearance is the unambiguous mutual best continuation of a track that ended.
+//     the clustering step also uses (fragment_joining.h): markers on one bone keep their
+//     distances, so a fragment that starts after another ended and sits at the same distances
+//     from their rigid partners, with the same handedness, is the same marker; whole bones that
+//     vanished together are matched by their shape; the ranges of distance to the rest of the
+//     body break ties between left and right; an unambiguous reappearance continues a track.
 //  Very short fragments (ghosts, flicker) are discarded, and the marker count is the number of
 //  joined tracks that cover enough of the sequence.
 //
@@ -38,15 +39,35 @@ struct MarkerLabellingOptions {
   // Frames a track may coast before its fragment ends.
   int max_coast_frames = 8;
   // Fragments shorter than this are ghosts or flicker and are discarded.
-  int min_fragment_frames = 12;
+  int min_fragment_frames = 18;
   // Frames two fragments must share before their distance statistics count.
   int min_overlap_frames = 10;
   // Standard deviation of a distance below which two fragments are rigid partners, metres.
   double rigid_distance_std_m = 0.006;
   // Largest difference of mean distances to a common rigid partner for a join, metres.
   double join_tolerance_m = 0.008;
+  // Frames two fragments must each share with a partner that is not rigid before that relation's
+  // range of distances counts.
+  int min_range_frames = 60;
+  // Slack around such a range: at least this many metres, or this fraction of the range.
+  double range_margin_m = 0.03;
+  double range_margin_fraction = 0.25;
+  // Ranges decide between joins that rigid partners find equally good (left/right mirror
+  // placements): the fraction that disagree, times this, is added to the join's error, metres.
+  double range_weight_m = 0.01;
+  // Fraction of compared ranges that may disagree for a join by continuity alone.
+  double max_range_contradiction = 0.25;
+  // Agreeing rigid partners needed per dissenting one (a partner across a joint that held still
+  // looks rigid) for a join.
+  int rigid_dissent_ratio = 3;
   // Rigid partners that must agree before two fragments are joined.
   int min_join_support = 2;
+  // Largest gap across which a whole rigid group (a bone that vanished together) is rejoined by
+  // its shape, seconds.
+  double max_group_gap_s = 2.0;
+  // How much better (fraction of ranges) the best of several groups matching the same shape must
+  // fit the rest of the body to be taken.
+  double group_range_margin = 0.2;
   // Continuity joins: largest gap bridged, seconds, and the assumed largest speed, m/s.
   double max_continuity_gap_s = 0.5;
   double max_speed_m_s = 1.5;

@@ -109,17 +109,22 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
   EXPECT_GT(s.recall, 0.6);
 }
 
-// Not met yet (2026-12-14): full41 seed 1: 61 tracks for 41 markers (19 markers split), purity
-// 0.971; full41 seed 2: 52 tracks, purity 0.990; upper seed 3: 50 tracks for 27, purity 0.880.
-// The fragment joiner relies on rigid partners seen in both fragments; whole-limb dropouts take
-// every partner away at once, and left/right mirror-symmetric placements (head, shoulders, waist)
-// give the same distances, so a mirrored join is as good as the right one. Kept, disabled, as the
-// open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// Not met yet (2026-12-14; tracks for markers, purity): full41 seed 1: 49 for 41, 0.994; seed 2:
+// 48, 0.979; seed 4: 50, 0.968; upper seed 3: 50 for 27, 0.982; no-left-arm seed 5: 40 for 35,
+// 0.986; random seed 6: 60 for 51, 0.961 (before the group, handedness and range evidence: 61, 52,
+// 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: bones that
+// vanish and return with a symmetric shape (the head's four markers turned half round fit alike),
+// two-marker bones after a whole-limb dropout, and studio phases where most of the body is hidden
+// at once (upper seed 3 sees 4 of 27 markers for a while). Kept, disabled, as the open
+// requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 1}, Case{"full41", 2},
-                                           Case{"upper", 3}),
+                                           Case{"full41", 4}, Case{"upper", 3},
+                                           Case{"no-left-arm", 5}, Case{"random", 6}),
                          [](const auto& info) {
-                           return info.param.markers + "_" + std::to_string(info.param.seed);
+                           std::string name = info.param.markers + "_" + std::to_string(info.param.seed);
+                           std::replace(name.begin(), name.end(), '-', '_');
+                           return name;
                          });
 
 }  // namespace

@@ -1,0 +1,619 @@
+#include "calibrator/fragment_joining.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+
+namespace mocap::calibrator {
+namespace {
+
+// Sums over co-visible frames of the distance between two tracks. Tracks that are joined never
+// share a frame, so the statistics of a joined track are the sums of its parts.
+struct PairStats {
+  double n = 0, sum = 0, sum2 = 0;
+  float min = std::numeric_limits<float>::infinity(), max = -std::numeric_limits<float>::infinity();
+  double mean() const { return sum / n; }
+  double stddev() const { return std::sqrt(std::max(0.0, sum2 / n - mean() * mean())); }
+  void Add(double d) {
+    n += 1;
+    sum += d;
+    sum2 += d * d;
+    min = std::min(min, static_cast<float>(d));
+    max = std::max(max, static_cast<float>(d));
+  }
+  void Add(const PairStats& o) {
+    n += o.n;
+    sum += o.sum;
+    sum2 += o.sum2;
+    min = std::min(min, o.min);
+    max = std::max(max, o.max);
+  }
+};
+
+// What the other tracks say about two tracks being one marker.
+struct Evidence {
+  // Rigid partners of both that agree, and that clearly disagree.
+  int support = 0, contradict = 0;
+  // Mean |difference of mean distances| over the supporting partners, metres.
+  double error = 0;
+  // Other well-known relations compared, and those whose distances in one track fall outside the
+  // range seen in the other (the same marker on the other arm is elsewhere relative to the body).
+  int ranges = 0, range_contradict = 0;
+  // The first supporting partners, for the handedness test.
+  static constexpr int kKept = 8;
+  int supporters[kKept] = {};
+  int kept() const { return std::min(support, kKept); }
+  double range_disagreement() const { return ranges ? double(range_contradict) / ranges : 0; }
+};
+
+struct Interval {
+  int first, last;
+};
+
+// The joined tracks during pass 2.
+class TrackJoiner {
+ public:
+  TrackJoiner(std::vector<Fragment> fragments, int frame_count, double rate_hz,
+              const MarkerLabellingOptions& o)
+      : o_(o), fragments_(std::move(fragments)), frame_count_(frame_count), rate_hz_(rate_hz) {
+    const int k = static_cast<int>(fragments_.size());
+    stats_.assign(static_cast<size_t>(k) * k, PairStats{});
+    members_.resize(k);
+    intervals_.resize(k);
+    alive_.assign(k, 1);
+    for (int i = 0; i < k; ++i) {
+      members_[i] = {i};
+      intervals_[i] = {{fragments_[i].start, fragments_[i].end()}};
+    }
+    AccumulateStats();
+  }
+
+  // min_support: rigid partners that must agree. With 1, only joins that are each side's only
+  // candidate are made.
+  int RigidityRound(int min_support, int* joins);
+  int ContinuityRound(int* joins);
+  // Joins whole rigid groups (a bone's markers) that vanished together and came back together,
+  // by the shape they form: the distances between them, and their handedness.
+  int GroupRound(int* joins);
+  LabelledSequence Result(MarkerLabellingSummary* summary) const;
+
+ private:
+  PairStats& S(int a, int b) { return stats_[static_cast<size_t>(a) * fragments_.size() + b]; }
+  const PairStats& S(int a, int b) const {
+    return stats_[static_cast<size_t>(a) * fragments_.size() + b];
+  }
+  void AccumulateStats();
+  bool Disjoint(int a, int b) const;
+  // Rigid partners that agree and disagree on a and b being one marker.
+  Evidence Agreement(int a, int b) const;
+  int Seen(int track) const;
+  void Merge(int into, int from);
+  Eigen::Vector3d FirstPosition(int track) const;
+  // Position of `track` in frame f, MissingPoint() when it was not seen.
+  Eigen::Vector3d PositionAt(int track, int f) const;
+  int First(int track) const;
+  int Last(int track) const;
+  bool Rigid(int a, int b) const;
+  // Whether b is the mirror image of a relative to their common rigid partners (left and right
+  // markers placed symmetrically about a plane keep every distance, not their handedness).
+  bool Mirrored(int a, int b, const Evidence& e) const;
+  // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
+  std::vector<int> RigidGroup(int track) const;
+  Eigen::Vector3d LastPosition(int track) const;
+
+  const MarkerLabellingOptions& o_;
+  std::vector<Fragment> fragments_;
+  int frame_count_;
+  double rate_hz_;
+  std::vector<PairStats> stats_;
+  std::vector<std::vector<int>> members_;
+  std::vector<std::vector<Interval>> intervals_;
+  std::vector<char> alive_;
+};
+
+void TrackJoiner::AccumulateStats() {
+  std::vector<std::vector<int>> at_frame(frame_count_);
+  for (int i = 0; i < static_cast<int>(fragments_.size()); ++i)
+    for (int f = fragments_[i].start; f <= fragments_[i].end(); ++f)
+      if (IsPresent(fragments_[i].positions[f - fragments_[i].start])) at_frame[f].push_back(i);
+  for (int f = 0; f < frame_count_; ++f) {
+    const auto& ids = at_frame[f];
+    for (size_t x = 0; x < ids.size(); ++x) {
+      const Eigen::Vector3d& px = fragments_[ids[x]].positions[f - fragments_[ids[x]].start];
+      for (size_t y = x + 1; y < ids.size(); ++y) {
+        const Eigen::Vector3d& py = fragments_[ids[y]].positions[f - fragments_[ids[y]].start];
+        const double d = (px - py).norm();
+        S(ids[x], ids[y]).Add(d);
+      }
+    }
+  }
+  const int k = static_cast<int>(fragments_.size());
+  for (int a = 0; a < k; ++a)
+    for (int b = a + 1; b < k; ++b) S(b, a) = S(a, b);
+}
+
+bool TrackJoiner::Disjoint(int a, int b) const {
+  for (const Interval& x : intervals_[a])
+    for (const Interval& y : intervals_[b])
+      if (x.first <= y.last && y.first <= x.last) return false;
+  return true;
+}
+
+Evidence TrackJoiner::Agreement(int a, int b) const {
+  Evidence e;
+  // Only partners rigid with both fragments are evidence. A partner rigid with one fragment only
+  // is none: over a short fragment, markers across a joint that happened to move little look
+  // rigid; and a fragment of another bone gets no support from a's partners anyway.
+  const double rigid = o_.rigid_distance_std_m;
+  for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
+    if (!alive_[r] || r == a || r == b) continue;
+    const PairStats& sa = S(a, r);
+    const PairStats& sb = S(b, r);
+    if (sa.n < o_.min_overlap_frames || sb.n < o_.min_overlap_frames) continue;
+    const double da = sa.stddev(), db = sb.stddev();
+    if (da < rigid && db < rigid) {
+      // Agreement within the noise of these two distances; a clear disagreement only when the
+      // means differ by much more than that.
+      const double tolerance =
+          std::min(o_.join_tolerance_m, std::max(0.002, 3 * std::max(da, db)));
+      const double diff = std::abs(sa.mean() - sb.mean());
+      if (diff < tolerance) {
+        if (e.support < Evidence::kKept) e.supporters[e.support] = r;
+        ++e.support;
+        e.error += diff;
+      } else if (diff > 2 * tolerance) {
+        ++e.contradict;
+      }
+      continue;
+    }
+    if (sa.n < o_.min_range_frames || sb.n < o_.min_range_frames) continue;
+    // The shorter relation's distances must lie within the longer one's range: the same marker
+    // stays within its reach of the partner, a mirrored one (other side of the body) does not.
+    const PairStats& longer = sa.n >= sb.n ? sa : sb;
+    const PairStats& shorter = sa.n >= sb.n ? sb : sa;
+    const double margin =
+        std::max(o_.range_margin_m, o_.range_margin_fraction * (longer.max - longer.min));
+    ++e.ranges;
+    e.range_contradict += shorter.min < longer.min - margin || shorter.max > longer.max + margin;
+  }
+  if (e.support > 0) e.error /= e.support;
+  return e;
+}
+
+void TrackJoiner::Merge(int into, int from) {
+  const int k = static_cast<int>(fragments_.size());
+  for (int r = 0; r < k; ++r) {
+    S(into, r).Add(S(from, r));
+    S(r, into) = S(into, r);
+  }
+  members_[into].insert(members_[into].end(), members_[from].begin(), members_[from].end());
+  intervals_[into].insert(intervals_[into].end(), intervals_[from].begin(), intervals_[from].end());
+  alive_[from] = 0;
+}
+
+int TrackJoiner::RigidityRound(int min_support, int* joins) {
+  struct Join {
+    int support;
+    double error;
+    int a, b;
+  };
+  std::vector<Join> candidates;
+  const int k = static_cast<int>(fragments_.size());
+  for (int a = 0; a < k; ++a) {
+    if (!alive_[a]) continue;
+    for (int b = a + 1; b < k; ++b) {
+      if (!alive_[b] || !Disjoint(a, b)) continue;
+      const Evidence e = Agreement(a, b);
+      if (e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
+          (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e))
+        candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
+    }
+  }
+  // Best agreement first: with symmetric marker placements a wrong join can have as many
+  // supporting partners as the right one, but not as small a disagreement.
+  std::sort(candidates.begin(), candidates.end(), [](const Join& x, const Join& y) {
+    return x.error < y.error;
+  });
+  std::vector<char> touched(k, 0);
+  std::vector<int> options(k, 0);
+  for (const Join& j : candidates) {
+    ++options[j.a];
+    ++options[j.b];
+  }
+  int made = 0;
+  for (const Join& j : candidates) {
+    if (touched[j.a] || touched[j.b]) continue;
+    if (min_support <= 1 && (options[j.a] > 1 || options[j.b] > 1)) continue;
+    touched[j.a] = touched[j.b] = 1;
+    Merge(j.a, j.b);
+    ++made;
+  }
+  *joins += made;
+  return made;
+}
+
+Eigen::Vector3d TrackJoiner::PositionAt(int track, int f) const {
+  for (int m : members_[track]) {
+    const Fragment& fr = fragments_[m];
+    if (f >= fr.start && f <= fr.end()) return fr.positions[f - fr.start];
+  }
+  return MissingPoint();
+}
+
+int TrackJoiner::First(int track) const {
+  int v = frame_count_;
+  for (const Interval& i : intervals_[track]) v = std::min(v, i.first);
+  return v;
+}
+
+int TrackJoiner::Last(int track) const {
+  int v = -1;
+  for (const Interval& i : intervals_[track]) v = std::max(v, i.last);
+  return v;
+}
+
+bool TrackJoiner::Rigid(int a, int b) const {
+  const PairStats& p = S(a, b);
+  return p.n >= o_.min_overlap_frames && p.stddev() < o_.rigid_distance_std_m;
+}
+
+std::vector<int> TrackJoiner::RigidGroup(int track) const {
+  std::vector<std::pair<double, int>> partners;
+  for (int r = 0; r < static_cast<int>(fragments_.size()); ++r)
+    if (alive_[r] && r != track && Rigid(track, r)) partners.push_back({-S(track, r).n, r});
+  std::sort(partners.begin(), partners.end());
+  std::vector<int> group = {track};
+  for (const auto& [n, r] : partners) {
+    if (group.size() >= 6) break;
+    if (std::all_of(group.begin(), group.end(), [&](int g) { return Rigid(g, r); }))
+      group.push_back(r);
+  }
+  return group;
+}
+
+namespace {
+
+// Signed volume of the tetrahedron (p0, p1, p2, p3): its sign is the handedness of the four.
+double SignedVolume(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                    const Eigen::Vector3d& p2, const Eigen::Vector3d& p3) {
+  return (p1 - p0).dot((p2 - p0).cross(p3 - p0));
+}
+
+}  // namespace
+
+bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
+  if (e.kept() < 3) return false;
+  // A frame of `t` where it and the three partners are seen, nearest the gap between a and b.
+  auto volume = [&](int t, int from, int to, int step, const int* r) {
+    for (int f = from; f != to; f += step) {
+      const Eigen::Vector3d p = PositionAt(t, f);
+      if (!IsPresent(p)) continue;
+      const Eigen::Vector3d q0 = PositionAt(r[0], f), q1 = PositionAt(r[1], f),
+                            q2 = PositionAt(r[2], f);
+      if (IsPresent(q0) && IsPresent(q1) && IsPresent(q2)) return SignedVolume(p, q0, q1, q2);
+    }
+    return 0.0;
+  };
+  const bool a_first = Last(a) < First(b);
+  const int ta = a_first ? a : b, tb = a_first ? b : a;
+  const double significant = std::pow(o_.join_tolerance_m, 3);
+  // The partner triple that spans the most volume with the first track decides.
+  double best_va = 0, best_vb = 0;
+  for (int i = 0; i < e.kept(); ++i)
+    for (int j = i + 1; j < e.kept(); ++j)
+      for (int q = j + 1; q < e.kept(); ++q) {
+        const int r[3] = {e.supporters[i], e.supporters[j], e.supporters[q]};
+        // Only a triple on one bone keeps its handedness through motion.
+        if (!Rigid(r[0], r[1]) || !Rigid(r[0], r[2]) || !Rigid(r[1], r[2])) continue;
+        const double va = volume(ta, Last(ta), First(ta) - 1, -1, r);
+        if (std::abs(va) <= std::abs(best_va)) continue;
+        best_va = va;
+        best_vb = volume(tb, First(tb), Last(tb) + 1, 1, r);
+      }
+  return std::abs(best_va) > significant && std::abs(best_vb) > significant &&
+         (best_va > 0) != (best_vb > 0);
+}
+
+int TrackJoiner::GroupRound(int* joins) {
+  const int k = static_cast<int>(fragments_.size());
+  const int max_gap = static_cast<int>(o_.max_group_gap_s * rate_hz_);
+  struct GroupJoin {
+    int matched;
+    // Mean range disagreement of the matched pairs with the rest of the body (Evidence).
+    double range_disagreement;
+    double error;
+    std::vector<std::pair<int, int>> pairs;
+  };
+  std::vector<GroupJoin> joins_found;
+  std::vector<std::vector<int>> groups(k);
+  for (int t = 0; t < k; ++t)
+    if (alive_[t]) groups[t] = RigidGroup(t);
+  for (int a = 0; a < k; ++a) {
+    if (!alive_[a] || groups[a].size() < 3) continue;
+    const int end_a = Last(a);
+    std::vector<GroupJoin> options;
+    for (int b = 0; b < k; ++b) {
+      if (!alive_[b] || b == a || groups[b].size() < 3) continue;
+      const int gap = First(b) - end_a;
+      if (gap <= 0 || gap > max_gap || !Disjoint(a, b)) continue;
+      const std::vector<int>& ga = groups[a];
+      const std::vector<int>& gb = groups[b];
+      // Every injective mapping of a's group into b's with a -> b, by depth-first search; keep
+      // the mappings where all matched distances agree and every matched pair could be one
+      // marker (never seen together).
+      std::vector<int> map(ga.size(), -1);
+      map[0] = 0;
+      int best_matched = 0, best_count = 0;
+      double best_error = 0;
+      std::vector<int> best_map;
+      std::vector<char> used(gb.size(), 0);
+      used[0] = 1;
+      auto consistent = [&](size_t i, size_t j, double* err) {
+        const double da = S(ga[i], ga[j]).mean(), db = S(gb[map[i]], gb[map[j]]).mean();
+        *err = std::abs(da - db);
+        return *err < o_.join_tolerance_m;
+      };
+      std::function<void(size_t, int, double)> search = [&](size_t i, int matched, double err) {
+        if (i == ga.size()) {
+          if (matched < 3) return;
+          if (matched > best_matched || (matched == best_matched && err < best_error)) {
+            best_count = matched > best_matched ? 1 : best_count + 1;
+            best_matched = matched;
+            best_error = err;
+            best_map = map;
+          } else if (matched == best_matched) {
+            ++best_count;
+          }
+          return;
+        }
+        search(i + 1, matched, err);  // ga[i] unmatched
+        for (size_t j = 1; j < gb.size(); ++j) {
+          if (used[j] || !Disjoint(ga[i], gb[j])) continue;
+          map[i] = static_cast<int>(j);
+          double add = 0, e;
+          bool ok = true;
+          for (size_t q = 0; q < i && ok; ++q)
+            if (map[q] >= 0) {
+              ok = consistent(q, i, &e);
+              add += e;
+            }
+          if (ok) {
+            used[j] = 1;
+            search(i + 1, matched + 1, err + add);
+            used[j] = 0;
+          }
+          map[i] = -1;
+        }
+      };
+      search(1, 1, 0.0);
+      if (best_matched < 3) continue;
+      // Handedness: a mirror image keeps every distance, not the sign of a volume.
+      std::vector<int> ma, mb;
+      for (size_t i = 0; i < ga.size(); ++i)
+        if (best_map[i] >= 0) {
+          ma.push_back(ga[i]);
+          mb.push_back(gb[best_map[i]]);
+        }
+      bool mirrored = false, chiral = false;
+      if (ma.size() >= 4) {
+        // Positions of the matched tracks in the frame nearest the gap where all are seen.
+        auto snapshot = [&](const std::vector<int>& g, int from, int to, int step,
+                            std::vector<Eigen::Vector3d>* p) {
+          for (int f = from; f != to; f += step) {
+            p->clear();
+            for (int t : g) p->push_back(PositionAt(t, f));
+            if (std::all_of(p->begin(), p->end(), [](const auto& q) { return IsPresent(q); }))
+              return true;
+          }
+          return false;
+        };
+        std::vector<Eigen::Vector3d> pa, pb;
+        if (snapshot(ma, end_a, std::max(-1, end_a - max_gap), -1, &pa) &&
+            snapshot(mb, First(b), std::min(frame_count_, First(b) + max_gap), 1, &pb)) {
+          // The most voluminous tetrahedron of the matched points says the handedness.
+          double va = 0, vb = 0;
+          const size_t n = pa.size();
+          for (size_t i = 0; i < n; ++i)
+            for (size_t j = i + 1; j < n; ++j)
+              for (size_t q = j + 1; q < n; ++q)
+                for (size_t r = q + 1; r < n; ++r) {
+                  const double v = SignedVolume(pa[i], pa[j], pa[q], pa[r]);
+                  if (std::abs(v) > std::abs(va)) {
+                    va = v;
+                    vb = SignedVolume(pb[i], pb[j], pb[q], pb[r]);
+                  }
+                }
+          const double significant = std::pow(o_.join_tolerance_m, 3);
+          chiral = std::abs(va) > significant && std::abs(vb) > significant;
+          mirrored = chiral && (va > 0) != (vb > 0);
+        }
+      }
+      // Several equally good mappings (a symmetric shape) are no evidence unless the handedness
+      // of the best one is known to be right.
+      if (mirrored || (best_count > 1 && !chiral)) continue;
+      GroupJoin j{best_matched, 0, best_error, {}};
+      for (size_t i = 0; i < ma.size(); ++i) {
+        j.pairs.push_back({ma[i], mb[i]});
+        j.range_disagreement += Agreement(ma[i], mb[i]).range_disagreement() / ma.size();
+      }
+      options.push_back(std::move(j));
+    }
+    // A shape with a proper symmetry (four markers on a rectangle turned half round) matches
+    // several reappearing groups alike; only the relations to the rest of the body, or nothing,
+    // tell them apart.
+    std::sort(options.begin(), options.end(), [](const GroupJoin& x, const GroupJoin& y) {
+      if (x.matched != y.matched) return x.matched > y.matched;
+      return x.range_disagreement < y.range_disagreement;
+    });
+    if (options.empty()) continue;
+    if (options.size() > 1 && options[1].matched == options[0].matched &&
+        options[1].range_disagreement < options[0].range_disagreement + o_.group_range_margin)
+      continue;
+    if (options[0].range_disagreement > o_.max_range_contradiction) continue;
+    joins_found.push_back(std::move(options[0]));
+  }
+  std::sort(joins_found.begin(), joins_found.end(), [](const GroupJoin& x, const GroupJoin& y) {
+    if (x.matched != y.matched) return x.matched > y.matched;
+    return x.error < y.error;
+  });
+  std::vector<char> touched(k, 0);
+  int made = 0;
+  for (const GroupJoin& j : joins_found) {
+    if (std::any_of(j.pairs.begin(), j.pairs.end(),
+                    [&](const auto& p) { return touched[p.first] || touched[p.second]; }))
+      continue;
+    for (const auto& [x, y] : j.pairs) {
+      if (!alive_[x] || !alive_[y] || !Disjoint(x, y)) continue;
+      touched[x] = touched[y] = 1;
+      Merge(x, y);
+      ++made;
+    }
+  }
+  *joins += made;
+  return made;
+}
+
+Eigen::Vector3d TrackJoiner::FirstPosition(int track) const {
+  int best = -1;
+  for (int m : members_[track])
+    if (best < 0 || fragments_[m].start < fragments_[best].start) best = m;
+  return fragments_[best].positions.front();
+}
+
+Eigen::Vector3d TrackJoiner::LastPosition(int track) const {
+  int best = -1;
+  for (int m : members_[track])
+    if (best < 0 || fragments_[m].end() > fragments_[best].end()) best = m;
+  return fragments_[best].positions.back();
+}
+
+int TrackJoiner::ContinuityRound(int* joins) {
+  const int k = static_cast<int>(fragments_.size());
+  auto first = [&](int t) {
+    int v = frame_count_;
+    for (const Interval& i : intervals_[t]) v = std::min(v, i.first);
+    return v;
+  };
+  auto last = [&](int t) {
+    int v = -1;
+    for (const Interval& i : intervals_[t]) v = std::max(v, i.last);
+    return v;
+  };
+  // score[a][b]: distance over the gate for b continuing a; lower is better, >= 1 impossible.
+  std::vector<double> best_next(k, 1.0), second_next(k, 1.0), best_prev(k, 1.0),
+      second_prev(k, 1.0);
+  std::vector<int> next(k, -1), prev(k, -1);
+  const int max_gap = static_cast<int>(o_.max_continuity_gap_s * rate_hz_);
+  for (int a = 0; a < k; ++a) {
+    if (!alive_[a]) continue;
+    const int end_a = last(a);
+    for (int b = 0; b < k; ++b) {
+      if (!alive_[b] || b == a) continue;
+      const int gap = first(b) - end_a;
+      if (gap <= 0 || gap > max_gap || !Disjoint(a, b)) continue;
+      const double gate = o_.gate_m + o_.max_speed_m_s * gap / rate_hz_;
+      const double score = (FirstPosition(b) - LastPosition(a)).norm() / gate;
+      if (score >= 1.0) continue;
+      const Evidence e = Agreement(a, b);
+      if (e.contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||
+          Mirrored(a, b, e))
+        continue;
+      if (score < best_next[a]) {
+        second_next[a] = best_next[a];
+        best_next[a] = score;
+        next[a] = b;
+      } else {
+        second_next[a] = std::min(second_next[a], score);
+      }
+      if (score < best_prev[b]) {
+        second_prev[b] = best_prev[b];
+        best_prev[b] = score;
+        prev[b] = a;
+      } else {
+        second_prev[b] = std::min(second_prev[b], score);
+      }
+    }
+  }
+  int made = 0;
+  std::vector<char> touched(k, 0);
+  for (int a = 0; a < k; ++a) {
+    const int b = next[a];
+    if (b < 0 || prev[b] != a || touched[a] || touched[b]) continue;
+    // Unambiguous: the runner-up on either side is clearly worse.
+    if (second_next[a] < 2 * best_next[a] || second_prev[b] < 2 * best_prev[b]) continue;
+    touched[a] = touched[b] = 1;
+    Merge(a, b);
+    ++made;
+  }
+  *joins += made;
+  return made;
+}
+
+LabelledSequence TrackJoiner::Result(MarkerLabellingSummary* summary) const {
+  LabelledSequence out;
+  out.frame_count = frame_count_;
+  const int k = static_cast<int>(fragments_.size());
+  const double min_frames = o_.min_coverage * frame_count_;
+  long long labelled_points = 0;
+  // Deterministic marker order: by first appearance.
+  std::vector<std::pair<int, int>> order;
+  for (int t = 0; t < k; ++t) {
+    if (!alive_[t]) continue;
+    int seen = 0, start = frame_count_;
+    for (int m : members_[t]) {
+      start = std::min(start, fragments_[m].start);
+      for (const auto& p : fragments_[m].positions) seen += IsPresent(p);
+    }
+    if (seen < min_frames) {
+      ++summary->dropped_tracks;
+      continue;
+    }
+    labelled_points += seen;
+    order.push_back({start, t});
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [start, t] : order) {
+    std::vector<Eigen::Vector3d> trajectory(frame_count_, MissingPoint());
+    int seen = 0;
+    for (int m : members_[t])
+      for (size_t i = 0; i < fragments_[m].positions.size(); ++i) {
+        trajectory[fragments_[m].start + i] = fragments_[m].positions[i];
+        seen += IsPresent(fragments_[m].positions[i]);
+      }
+    out.positions.push_back(std::move(trajectory));
+    summary->coverage.push_back(static_cast<double>(seen) / frame_count_);
+  }
+  summary->markers = out.marker_count();
+  summary->labelled_point_fraction =
+      summary->points > 0 ? static_cast<double>(labelled_points) / summary->points : 0;
+  return out;
+}
+
+}  // namespace
+
+LabelledSequence JoinFragments(std::vector<Fragment> fragments, int frame_count, double rate_hz,
+                               const MarkerLabellingOptions& options,
+                               MarkerLabellingSummary* summary) {
+  TrackJoiner joiner(std::move(fragments), frame_count, rate_hz, options);
+  auto rigidity = [&] {
+    for (;;) {
+      while (joiner.RigidityRound(options.min_join_support, &summary->rigidity_joins) > 0) {
+      }
+      if (joiner.RigidityRound(1, &summary->rigidity_joins) == 0) break;
+    }
+  };
+  rigidity();
+  for (;;) {
+    if (joiner.ContinuityRound(&summary->continuity_joins) > 0 ||
+        joiner.GroupRound(&summary->rigidity_joins) > 0) {
+      rigidity();
+      continue;
+    }
+    break;
+  }
+  return joiner.Result(summary);
+}
+
+}  // namespace mocap::calibrator

@@ -18,5 +18,9 @@ target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_formats mocap_ba
   PRIVATE Ceres::ceres)
 target_include_directories(mocap_calibrator PUBLIC ${CMAKE_SOURCE_DIR})
 
+# The live input (the `markers` topic) is the only part that needs the bus.
+add_library(mocap_calibrator_live STATIC live_input.cc)
+target_link_libraries(mocap_calibrator_live PUBLIC mocap_calibrator mocap_runtime)
+
 add_executable(mocap-calibrator calibrator_main.cc)
-target_link_libraries(mocap-calibrator PRIVATE mocap_calibrator CLI11::CLI11)
+target_link_libraries(mocap-calibrator PRIVATE mocap_calibrator mocap_calibrator_live CLI11::CLI11)

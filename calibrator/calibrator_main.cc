@@ -1,14 +1,19 @@
 // mocap-calibrator: offline calibration tools.
 //   mocap-calibrator skeleton IN.c3d [IN2.c3d ...] -o OUT.skeleton.json [--report R.json]
 //                    [--name NAME] [--choose K]
+//   mocap-calibrator skeleton --live ENDPOINT [--seconds S] -o OUT.skeleton.json ...
+//     (records the gym motion from the `markers` topic instead of files)
 // (`rig`, the camera calibration from a wand recording, is a further subcommand.)
 #include <CLI/CLI.hpp>
 
+#include <atomic>
+#include <csignal>
 #include <fstream>
 #include <iostream>
 
 #include "calibrator/c3d_input.h"
 #include "calibrator/calibration_report.h"
+#include "calibrator/live_input.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "services/model/skeleton_io.h"
 
@@ -24,7 +29,33 @@ struct SkeletonArgs {
   std::string name;
   int choose = -1;
   bool quiet = false;
+  // Live input instead of files: the `markers` publisher and how long to record.
+  std::string live;
+  double seconds = 20;
 };
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+// Records the gym motion from the bus; Ctrl-C ends the recording early.
+Result<PointCloudSequence> RecordLive(const SkeletonArgs& args) {
+  LiveCaptureOptions o;
+  o.endpoint = args.live;
+  o.seconds = args.seconds;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  if (!args.quiet)
+    std::cerr << "recording `" << o.topic << "` from " << o.endpoint << " for " << o.seconds
+              << " s (Ctrl-C ends it early)\n";
+  LiveCaptureSummary summary;
+  Result<PointCloudSequence> clouds = CaptureMarkers(o, &g_stop, &summary);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (clouds.ok() && !args.quiet)
+    std::cerr << "  " << summary.frames_received << " frames received, "
+              << summary.frames_missing << " missing, " << clouds->rate_hz << " Hz\n";
+  return clouds;
+}
 
 void Progress(const std::string& step, double fraction, void* context) {
   const auto* args = static_cast<const SkeletonArgs*>(context);
@@ -35,6 +66,16 @@ void Progress(const std::string& step, double fraction, void* context) {
 int RunSkeleton(const SkeletonArgs& args) {
   std::vector<PointCloudSequence> sequences;
   std::vector<std::string> sources;
+  if (!args.live.empty()) {
+    Result<PointCloudSequence> clouds = RecordLive(args);
+    if (!clouds.ok()) {
+      std::cerr << "mocap-calibrator: --live " << args.live << ": " << clouds.status().message()
+                << "\n";
+      return 1;
+    }
+    sources.push_back(clouds->source);
+    sequences.push_back(std::move(clouds.value()));
+  }
   for (const auto& input : args.inputs) {
     Result<PointCloudSequence> clouds = ReadPointClouds(input);
     if (!clouds.ok()) {
@@ -107,9 +148,18 @@ int main(int argc, char** argv) {
   SkeletonArgs skeleton;
   CLI::App* sk = app.add_subcommand(
       "skeleton", "calibrate a skeleton from gym-motion recordings (labels in the input ignored)");
-  sk->add_option("inputs", skeleton.inputs, "C3D recordings of the gym motion")
-      ->required()
-      ->check(CLI::ExistingFile);
+  CLI::Option* inputs = sk->add_option("inputs", skeleton.inputs, "C3D recordings of the gym motion")
+                           ->check(CLI::ExistingFile);
+  CLI::Option* live =
+      sk->add_option("--live", skeleton.live,
+                     "record the gym motion from this `markers` publisher (e.g. tcp://127.0.0.1:6300)");
+  sk->add_option("--seconds", skeleton.seconds, "length of the live recording (default 20)")
+      ->check(CLI::PositiveNumber);
+  // Files, the live topic, or both (the live take is sequence 0).
+  sk->callback([inputs, live] {
+    if (inputs->count() == 0 && live->count() == 0)
+      throw CLI::ValidationError("skeleton", "give C3D files or --live ENDPOINT");
+  });
   sk->add_option("-o,--output", skeleton.output, "the skeleton file to write (*.skeleton.json)")
       ->required();
   sk->add_option("--report", skeleton.report, "write the calibration report (JSON) here");

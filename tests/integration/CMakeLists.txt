@@ -17,3 +17,9 @@ mocap_add_test(NAME tracker_integration_test
   LIBS mocap_c3d_play mocap_formats mocap_model mocap_runtime nlohmann_json::nlohmann_json)
 add_dependencies(tracker_integration_test mocap-c3d mocap-tracker mocap-sim)
 # ---- end tracker ----
+
+# ---- calibrator ----
+mocap_add_test(NAME calibrator_integration_test SOURCES calibrator_live_test.cc
+  LIBS mocap_model mocap_runtime)
+add_dependencies(calibrator_integration_test mocap-calibrator mocap-sim)
+# ---- end calibrator ----

@@ -127,12 +127,63 @@ std::vector<std::vector<int>> Groups(const std::vector<int>& labels) {
   return groups;
 }
 
-// Largest std between `m` and the other members of `group`.
+// Largest std between `m` and the other members of `group`. Pairs never seen together carry no
+// evidence either way (two fragments of one marker never are) and are skipped.
 double WorstStd(const Eigen::MatrixXd& s, const std::vector<int>& group, int m) {
   double w = 0;
   for (int j : group)
-    if (j != m) w = std::max(w, s(m, j));
+    if (j != m && std::isfinite(s(m, j))) w = std::max(w, s(m, j));
   return w;
+}
+
+// Complete-linkage agglomeration on the distance std: starting from one marker per bone, merge
+// the two clusters whose worst pair (largest std) is smallest. by_k[k] receives the clustering
+// with k clusters. It minimises exactly what a bone must satisfy (no pair of its markers moves),
+// where k-means on the embedding can fuse a marker that barely moves with the wrong neighbour.
+void Agglomerate(const Eigen::MatrixXd& s, std::vector<std::vector<std::vector<int>>>* by_k) {
+  const int n = static_cast<int>(s.rows());
+  std::vector<std::vector<int>> groups(n);
+  for (int i = 0; i < n; ++i) groups[i] = {i};
+  // link(a, b): worst finite std between the clusters; +inf when no pair was seen together.
+  Eigen::MatrixXd link = s;
+  for (int i = 0; i < n; ++i) link(i, i) = std::numeric_limits<double>::infinity();
+  std::vector<char> alive(n, 1);
+  auto snapshot = [&](int k) {
+    std::vector<std::vector<int>> g;
+    for (int i = 0; i < n; ++i)
+      if (alive[i]) g.push_back(groups[i]);
+    for (auto& x : g) std::sort(x.begin(), x.end());
+    std::sort(g.begin(), g.end());
+    (*by_k)[k] = std::move(g);
+  };
+  snapshot(n);
+  for (int k = n - 1; k >= 1; --k) {
+    int ba = -1, bb = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < n; ++a)
+      for (int b = a + 1; b < n && alive[a]; ++b)
+        if (alive[b] && link(a, b) < best) {
+          best = link(a, b);
+          ba = a;
+          bb = b;
+        }
+    if (ba < 0) {
+      // The rest never shares a frame: merge the two smallest, they can only be one marker.
+      for (int a = 0; a < n && ba < 0; ++a)
+        if (alive[a]) ba = a;
+      for (int b = ba + 1; b < n && bb < 0; ++b)
+        if (alive[b]) bb = b;
+    }
+    groups[ba].insert(groups[ba].end(), groups[bb].begin(), groups[bb].end());
+    alive[bb] = 0;
+    for (int c = 0; c < n; ++c) {
+      if (!alive[c] || c == ba) continue;
+      const double x = link(ba, c), y = link(bb, c);
+      const double merged = !std::isfinite(x) ? y : (!std::isfinite(y) ? x : std::max(x, y));
+      link(ba, c) = link(c, ba) = merged;
+    }
+    snapshot(k);
+  }
 }
 
 double Rigidity(const Eigen::MatrixXd& s, const std::vector<std::vector<int>>& groups) {
@@ -197,24 +248,30 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
       if (j != i) best = std::min(best, s(i, j));
     if (std::isfinite(best)) nearest.push_back(best);
   }
-  double scale = 0.01;
+  double scale = 0.01, noise = options.noise_floor_m;
   if (!nearest.empty()) {
     std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
-    scale = std::clamp(4 * nearest[nearest.size() / 2], 0.003, 0.02);
+    noise = nearest[nearest.size() / 2];
+    scale = std::clamp(4 * noise, 0.003, 0.02);
   }
+  sum.noise_std_m = noise;
   sum.embedding_scale_m = scale;
   Eigen::MatrixXd embedding(n, n);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
       embedding(i, j) = std::isfinite(s(i, j)) ? 1.0 - std::exp(-s(i, j) / scale) : 1.0;
 
-  std::vector<std::vector<std::vector<int>>> by_k(n + 1);
+  std::vector<std::vector<std::vector<int>>> by_k(n + 1), linkage(n + 1);
+  Agglomerate(s, &linkage);
   sum.rigidity_by_k.assign(n, 0);
   for (int k = 1; k <= n; ++k) {
     std::vector<int> labels =
         KMeansPlusPlus(embedding, k, options.restarts, options.seed + k, nullptr);
     auto groups = Groups(labels);
     Refine(s, &groups);
+    // Of k-means++ and the linkage, the clustering whose bones are the more rigid.
+    if (static_cast<int>(groups.size()) != k || Rigidity(s, linkage[k]) < Rigidity(s, groups))
+      groups = linkage[k];
     by_k[k] = std::move(groups);
     sum.rigidity_by_k[k - 1] = Rigidity(s, by_k[k]);
     // Once every cluster is rigid at the noise level more clusters cannot help.
@@ -229,6 +286,14 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
     for (int k = 1; k <= kmax && chosen < 0; ++k)
       if (sum.rigidity_by_k[k - 1] <= options.rigidity_threshold_m) chosen = k;
   } else {
+    // The fewest bones that are all rigid at the noise level of the data: a marker's most rigid
+    // partner is (nearly always) on its own bone, so the median of those stds is what sensor
+    // noise and soft tissue do to a rigid pair.
+    const double rigid = std::max(options.noise_floor_m, options.noise_ratio * noise);
+    for (int k = 2; k <= kmax && chosen < 0; ++k)
+      if (sum.rigidity_by_k[k - 1] <= std::min(rigid, options.max_rigid_std_m)) chosen = k;
+  }
+  if (chosen < 0 && options.rigidity_threshold_m <= 0) {
     // The sharpest relative drop of rigidity into the rigid range.
     double best_drop = options.min_rigidity_drop;
     double running = std::numeric_limits<double>::infinity();

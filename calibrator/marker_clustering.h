@@ -8,10 +8,12 @@
 // spectral clustering of Kirk et al. 2005). Because the rows hold variations, not positions, a
 // wide cluster (chest markers 30 cm apart) and a tight one (three wrist markers) look alike.
 //
-// The number of bones comes from the data: for every k the clustering's rigidity is the largest
-// distance std inside any cluster; it drops sharply at the true k (below it, two bones are fused
-// and their relative motion shows; above it, a rigid bone is split, which gains little). k is the
-// one after the sharpest relative drop among clusterings that are rigid enough.
+// For every k the better (more rigid) of k-means++ and a complete-linkage agglomeration of the
+// std matrix is kept; a clustering's rigidity is the largest distance std inside any cluster.
+// The number of bones comes from the data: the fewest clusters that are rigid at the data's own
+// noise level (sensor noise plus soft tissue, measured as the std of each marker to its most
+// rigid partner), so that a marker which barely moves relative to a bone stays on it and one
+// that moves a little more (the finger marker across the wrist) becomes its own bone.
 #pragma once
 
 #include <Eigen/Core>
@@ -45,6 +47,10 @@ struct MarkerClusteringOptions {
   // Rigidity below this counts as this when looking for the drop: the noise level of markers on
   // one bone (sensor noise and soft tissue), metres.
   double noise_floor_m = 0.002;
+  // The bones are the fewest clusters whose largest intra-bone std is at most this times the
+  // noise level (the median over markers of the std to their most rigid partner). Only when no
+  // clustering is that rigid is k taken at the sharpest drop of rigidity.
+  double noise_ratio = 1.6;
   // A drop in rigidity must be at least this ratio to mark the true k.
   double min_rigidity_drop = 1.6;
   // k-means++ restarts per k; the lowest inertia wins.
@@ -60,6 +66,8 @@ struct MarkerClusteringSummary {
   double min_inter_std_m = 0;
   // Rigidity (largest intra-cluster std, metres) of the best clustering for k = 1, 2, ...
   std::vector<double> rigidity_by_k;
+  // The noise level of a rigid pair (see noise_ratio), metres.
+  double noise_std_m = 0;
   // The scale of the embedding, metres.
   double embedding_scale_m = 0;
   std::vector<std::string> warnings;

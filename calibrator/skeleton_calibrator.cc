@@ -104,31 +104,59 @@ std::vector<JointEstimate> PruneTree(const std::vector<JointEstimate>& joints,
   return out;
 }
 
+Status CheckDuration(int frames, double rate_hz, const std::string& source,
+                     const SkeletonCalibrationOptions& options) {
+  const double rate = rate_hz > 0 ? rate_hz : 120.0;
+  if (frames >= options.min_duration_s * rate) return Status::Ok();
+  return FailedPrecondition(source + ": " + std::to_string(frames) + " frames (" +
+                            std::to_string(frames / rate) +
+                            " s) are too few: a calibration needs at least " +
+                            std::to_string(options.min_duration_s) + " s of motion");
+}
+
 }  // namespace
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               const SkeletonCalibrationOptions& options,
                                               CalibrationProgress progress, void* context) {
   const auto started = std::chrono::steady_clock::now();
-  SkeletonCalibration out;
-  SkeletonCalibrationSummary& sum = out.summary;
-  sum.source = clouds.source;
-  const double rate = clouds.rate_hz > 0 ? clouds.rate_hz : 120.0;
-  if (clouds.frame_count() < options.min_duration_s * rate)
-    return FailedPrecondition(clouds.source + ": " + std::to_string(clouds.frame_count()) +
-                              " frames (" + std::to_string(clouds.frame_count() / rate) +
-                              " s) are too few: a calibration needs at least " +
-                              std::to_string(options.min_duration_s) + " s of motion");
+  if (Status s = CheckDuration(clouds.frame_count(), clouds.rate_hz, clouds.source, options);
+      !s.ok())
+    return s;
 
   // Step 1: labelling.
   Report(progress, context, "labelling markers", 0.0);
-  Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &sum.labelling);
+  MarkerLabellingSummary labelling;
+  Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &labelling);
   if (!labelled.ok()) return labelled.status();
-  out.labelled = std::move(labelled.value());
+  Result<SkeletonCalibration> out =
+      CalibrateTrajectories(std::move(labelled.value()), clouds.source, options, progress, context);
+  if (!out.ok()) return out.status();
+  out->summary.labelling = std::move(labelling);
+  auto& warnings = out->summary.warnings;
+  warnings.insert(warnings.begin(), out->summary.labelling.warnings.begin(),
+                  out->summary.labelling.warnings.end());
+  out->summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return out;
+}
+
+Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
+                                                  const std::string& source,
+                                                  const SkeletonCalibrationOptions& options,
+                                                  CalibrationProgress progress, void* context) {
+  const auto started = std::chrono::steady_clock::now();
+  SkeletonCalibration out;
+  SkeletonCalibrationSummary& sum = out.summary;
+  sum.source = source;
+  if (Status s = CheckDuration(trajectories.frame_count, trajectories.rate_hz, source, options);
+      !s.ok())
+    return s;
+  out.labelled = std::move(trajectories);
   const LabelledSequence& seq = out.labelled;
   const double motion = LargestMotion(seq);
   if (motion < options.min_motion_m)
-    return FailedPrecondition(clouds.source + ": no motion (markers moved at most " +
+    return FailedPrecondition(source + ": no motion (markers moved at most " +
                               std::to_string(motion * 1000) +
                               " mm): the calibration needs the joints moved through their range");
 
@@ -137,10 +165,10 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   const DistanceVariation variation =
       ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
-  if (!clusters.ok()) return clusters.status().WithContext(clouds.source);
+  if (!clusters.ok()) return clusters.status().WithContext(source);
   const int nb = clusters->bone_count();
   if (nb < 2)
-    return FailedPrecondition(clouds.source + ": all markers move as one rigid body; no joint "
+    return FailedPrecondition(source + ": all markers move as one rigid body; no joint "
                               "can be calibrated");
 
   // Step 3: structure and joints.
@@ -153,7 +181,7 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   std::vector<JointEstimate> tree =
       PruneTree(structure.joints, bones, options.max_joint_cost_m, &keep, &sum.warnings);
   if (tree.empty())
-    return FailedPrecondition(clouds.source + ": no two bones share a joint (joint costs above " +
+    return FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
                               std::to_string(options.max_joint_cost_m * 1000) + " mm)");
   Report(progress, context, "solving joint centres over all frames", 0.45);
   std::vector<JointEstimate> solved;
@@ -244,7 +272,7 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   Result<model::Skeleton> skeleton =
       BuildSkeleton(seq, markers_of_bone, bt, joint_world, parameters, &sum.parameters,
                     &out.model_marker_of);
-  if (!skeleton.ok()) return skeleton.status().WithContext(clouds.source);
+  if (!skeleton.ok()) return skeleton.status().WithContext(source);
   out.skeleton = std::move(skeleton.value());
 
   out.bone_of_marker.assign(seq.marker_count(), -1);
@@ -268,8 +296,7 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +
               5.0 * sum.unused_markers.size();
   // Collect the warnings of every step.
-  for (const auto* w : {&sum.labelling.warnings, &sum.clustering.warnings,
-                        &sum.parameters.warnings})
+  for (const auto* w : {&sum.clustering.warnings, &sum.parameters.warnings})
     sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
   if (!sum.unused_markers.empty())
     sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +

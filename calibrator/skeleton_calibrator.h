@@ -89,6 +89,15 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               CalibrationProgress progress = nullptr,
                                               void* progress_context = nullptr);
 
+// Steps 2-5 from marker trajectories that already have one identity each over the sequence (the
+// output of LabelMarkers, or trusted labels): clustering, structure and joints, parameters,
+// naming. `source` names the input in messages.
+Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
+                                                  const std::string& source,
+                                                  const SkeletonCalibrationOptions& options,
+                                                  CalibrationProgress progress = nullptr,
+                                                  void* progress_context = nullptr);
+
 // Calibrates every sequence; `chosen` receives the index of the best (or `choose` when >= 0).
 // Failed sequences keep their Status; the call fails only when every sequence failed.
 struct MultiCalibration {

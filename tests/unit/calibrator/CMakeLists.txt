@@ -1,5 +1,5 @@
 add_library(mocap_calibrator_test_data STATIC synthetic_gym.cc)
-target_link_libraries(mocap_calibrator_test_data PUBLIC mocap_calibrator mocap_model)
+target_link_libraries(mocap_calibrator_test_data PUBLIC mocap_calibrator mocap_model mocap_sim)
 target_include_directories(mocap_calibrator_test_data PUBLIC ${CMAKE_SOURCE_DIR})
 
 mocap_add_test(NAME calibrator_test SOURCES calibrator_test.cc

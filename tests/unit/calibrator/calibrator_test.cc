@@ -2,6 +2,8 @@
 // (synthetic_gym.h), points shuffled every frame, with noise, dropouts and ghosts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <iostream>
 #include <map>
 #include <set>
 
@@ -199,6 +201,134 @@ INSTANTIATE_TEST_SUITE_P(
                           Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())) *
                               Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ())))}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
+
+// The studio's gym motion (services/sim): the real 41-marker set and partial sets, bones with
+// one or two markers, soft-tissue wobble, 20 % occlusion.
+struct StudioCase {
+  const char* name;
+  uint64_t seed;
+  const char* marker_set;
+  double ghost_rate;
+};
+
+sim::ScenarioOptions StudioOptions(const StudioCase& c) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = c.seed;
+  o.marker_set = c.marker_set;
+  o.marker_noise_m = 0.0005;
+  o.wobble_m = 0.002;
+  o.occlusion = 0.2;
+  o.ghost_rate = c.ghost_rate;
+  return o;
+}
+
+std::string TreeText(const model::Skeleton& s) {
+  std::string t;
+  for (const auto& b : s.bones()) {
+    t += b.name + "(" + std::to_string(std::count_if(s.markers().begin(), s.markers().end(),
+                                                      [&](const model::MarkerDef& m) {
+                                                        return s.bone(m.bone).name == b.name;
+                                                      })) +
+         ")<-" + (b.parent >= 0 ? s.bone(b.parent).name : std::string("-")) + " ";
+  }
+  return t;
+}
+
+class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {};
+
+TEST_P(CalibratorStudio, RecoversTruthSkeleton) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  std::cout << "truth: " << TreeText(gym->truth) << "\nfound: " << TreeText(c->skeleton)
+            << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
+            << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
+            << ", " << c->summary.seconds << " s\n";
+  for (const auto& w : c->summary.warnings) std::cout << "warning: " << w << "\n";
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.worst_length_error, 0.01);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+// Trajectories with the truth's identities (gaps where the studio occluded a marker): steps 2-5
+// on their own, whatever the labelling does.
+LabelledSequence TruthTrajectories(const GymSequence& gym) {
+  LabelledSequence s;
+  s.rate_hz = gym.clouds.rate_hz;
+  s.frame_count = gym.clouds.frame_count();
+  s.positions.assign(gym.truth.marker_count(),
+                     std::vector<Eigen::Vector3d>(s.frame_count, MissingPoint()));
+  for (int f = 0; f < s.frame_count; ++f)
+    for (size_t i = 0; i < gym.labels[f].size(); ++i)
+      if (gym.labels[f][i] >= 0) s.positions[gym.labels[f][i]][f] = gym.clouds.frames[f][i];
+  return s;
+}
+
+TEST_P(CalibratorStudio, Diagnose) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok());
+  MarkerLabellingSummary ls;
+  Result<LabelledSequence> labelled = getenv("DIAG_TRUTH") ? Result<LabelledSequence>(TruthTrajectories(gym.value())) : LabelMarkers(gym->clouds, {}, &ls);
+  ASSERT_TRUE(labelled.ok());
+  double purity = 0;
+  const std::vector<int> truth = TruthOfLabelled(gym.value(), labelled.value(), &purity);
+  std::cout << "markers " << labelled->marker_count() << " of " << gym->truth.marker_count()
+            << " purity " << purity << "\n";
+  MarkerClusteringSummary cs;
+  const DistanceVariation v = ComputeDistanceVariation(labelled.value(), 30);
+  Result<MarkerClusters> clusters = ClusterMarkers(v, {}, &cs);
+  ASSERT_TRUE(clusters.ok());
+  std::cout << "scale " << cs.embedding_scale_m << " rigidity:";
+  for (double r : cs.rigidity_by_k) std::cout << " " << r * 1000;
+  std::cout << "\n";
+  for (const auto& bone : clusters->markers_of_bone) {
+    for (int m : bone)
+      std::cout << (truth[m] >= 0 ? gym->truth.marker(truth[m]).name : "ghost") << " ";
+    std::cout << "\n";
+  }
+  // Intra-bone std of truth pairs, worst per bone.
+  for (int b = 0; b < gym->truth.bone_count(); ++b) {
+    double worst = 0;
+    for (int i = 0; i < labelled->marker_count(); ++i)
+      for (int j = 0; j < labelled->marker_count(); ++j)
+        if (i != j && truth[i] >= 0 && truth[j] >= 0 && gym->truth.marker(truth[i]).bone == b &&
+            gym->truth.marker(truth[j]).bone == b)
+          worst = std::max(worst, v.stddev(i, j));
+    std::cout << gym->truth.bone(b).name << " worst intra std " << worst * 1000 << " mm\n";
+  }
+}
+
+TEST_P(CalibratorStudio, RecoversTruthSkeletonFromTrajectories) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c =
+      CalibrateTrajectories(TruthTrajectories(gym.value()), gym->clouds.source, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  std::cout << "truth: " << TreeText(gym->truth) << "\nfound: " << TreeText(c->skeleton)
+            << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
+            << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
+            << ", " << c->summary.seconds << " s\n";
+  for (const auto& w : c->summary.warnings) std::cout << "warning: " << w << "\n";
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.worst_length_error, 0.01);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    DISABLED_Gym, CalibratorStudio,
+    ::testing::Values(StudioCase{"Full41Seed1", 1, "full41", 0},
+                      StudioCase{"Full41Seed2", 2, "full41", 0},
+                      StudioCase{"Full41Seed3", 3, "full41", 0},
+                      StudioCase{"UpperSeed4", 4, "upper", 0},
+                      StudioCase{"NoLeftArmSeed5", 5, "no-left-arm", 0},
+                      StudioCase{"NoRightLegSeed6", 6, "no-right-leg", 0}),
+    [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
 // Fails today; see the note above the pipeline cases.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {

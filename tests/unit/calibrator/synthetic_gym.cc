@@ -158,4 +158,30 @@ GymSequence MakeGymSequence(const GymOptions& o) {
   return out;
 }
 
+Result<GymSequence> MakeStudioGym(const sim::ScenarioOptions& options) {
+  Result<sim::Scenario> scenario = sim::MakeScenario(options);
+  if (!scenario.ok()) return scenario.status();
+  const sim::ActorTruth& actor = scenario->actors[0];
+  GymSequence out;
+  out.truth = actor.skeleton();
+  out.clouds.source = "sim " + options.name + " seed " + std::to_string(options.seed);
+  out.clouds.rate_hz = scenario->rate_hz;
+  out.clouds.declared_points = actor.marker_count();
+  const int frames = scenario->frame_count;
+  out.joints.assign(actor.bone_count(), std::vector<Eigen::Vector3d>(frames));
+  for (int f = 0; f < frames; ++f) {
+    for (int b = 0; b < actor.bone_count(); ++b) out.joints[b][f] = actor.JointCentre(f, b);
+    std::vector<Eigen::Vector3d> points;
+    std::vector<int> labels;
+    for (const sim::ObservedPoint& p : scenario->observed[f]) {
+      if (p.actor > 0) continue;
+      points.push_back(p.position);
+      labels.push_back(p.marker);
+    }
+    out.clouds.frames.push_back(std::move(points));
+    out.labels.push_back(std::move(labels));
+  }
+  return out;
+}
+
 }  // namespace mocap::calibrator::testing

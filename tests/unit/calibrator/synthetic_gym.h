@@ -11,6 +11,7 @@
 #include "calibrator/marker_sequence.h"
 #include "services/model/kinematics.h"
 #include "services/model/skeleton.h"
+#include "services/sim/scenario.h"
 
 namespace mocap::calibrator::testing {
 
@@ -45,5 +46,11 @@ struct GymSequence {
 };
 
 GymSequence MakeGymSequence(const GymOptions& options);
+
+// The same from the synthetic studio (services/sim): the first actor of `options` (a gym motion
+// with the 41-marker set, a partial set, wobble, occlusion, ghosts), its truth skeleton (the
+// observable tree), joint centres and point labels; the clouds shuffled per frame as the studio
+// emits them.
+Result<GymSequence> MakeStudioGym(const sim::ScenarioOptions& options);
 
 }  // namespace mocap::calibrator::testing

@@ -2,11 +2,15 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <random>
+
+#include "services/model/kinematics.h"
 
 namespace mocap::calibrator {
 namespace {
@@ -409,6 +413,278 @@ std::vector<int> SampleFrames(const LabelledSequence& sequence, int count, uint6
   return frames;
 }
 
+namespace {
+
+// The common samples that constrain the joint of a and b; when too few of them show both bones,
+// samples spread over the frames that do.
+std::vector<int> PairSamples(const LabelledSequence& sequence, const BoneMotion& a,
+                             const BoneMotion& b, const std::vector<int>& samples, int want) {
+  std::vector<int> frames;
+  for (int f : samples)
+    if (Usable(sequence, a, b, f)) frames.push_back(f);
+  if (static_cast<int>(frames.size()) >= want / 2) return frames;
+  std::vector<int> usable;
+  for (int f = 0; f < sequence.frame_count; ++f)
+    if (Usable(sequence, a, b, f)) usable.push_back(f);
+  frames.clear();
+  want = std::min<int>(want, static_cast<int>(usable.size()));
+  for (int i = 0; i < want; ++i) frames.push_back(usable[static_cast<size_t>(i) * usable.size() / want]);
+  return frames;
+}
+
+// Samples for the joint of the rigid bone `a` and bone `b` that span their relative motion:
+// farthest-point sampling over the frames that constrain the joint, in the space of b's pose in
+// a's frame. A gym motion exercises one joint group at a time, so frames spread evenly over the
+// sequence may show a wrist or an ankle moving in only one or two of them.
+std::vector<int> DiverseSamples(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b,
+                                int want) {
+  std::vector<int> usable;
+  for (int f = 0; f < s.frame_count; ++f)
+    if (Usable(s, a, b, f)) usable.push_back(f);
+  const size_t step = std::max<size_t>(1, usable.size() / 800);
+  std::vector<int> frames;
+  std::vector<Eigen::Matrix<double, 9, 1>> features;
+  for (size_t i = 0; i < usable.size(); i += step) {
+    const int f = usable[i];
+    const Eigen::Isometry3d a_from_world = a.world_from_local[f].inverse();
+    Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
+    if (b.rigid && b.valid[f]) {
+      const Eigen::Isometry3d rel = a_from_world * b.world_from_local[f];
+      for (int k = 0; k < 3; ++k)
+        x.segment<3>(3 * k) = rel * (k == 0 ? Eigen::Vector3d::Zero()
+                                            : Eigen::Vector3d(0.1 * Eigen::Vector3d::Unit(k - 1)));
+    } else {
+      // The markers seen, each in its own slot (a missing one at its bone's centroid).
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      int n = 0;
+      for (int m : b.markers)
+        if (s.present(m, f)) {
+          centroid += a_from_world * s.positions[m][f];
+          ++n;
+        }
+      centroid /= std::max(1, n);
+      for (size_t k = 0; k < std::min<size_t>(3, b.markers.size()); ++k)
+        x.segment<3>(3 * k) = s.present(b.markers[k], f) ? a_from_world * s.positions[b.markers[k]][f]
+                                                          : centroid;
+    }
+    frames.push_back(f);
+    features.push_back(x);
+  }
+  std::vector<int> out;
+  if (frames.empty()) return out;
+  Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero();
+  for (const auto& x : features) mean += x;
+  mean /= static_cast<double>(features.size());
+  std::vector<double> nearest(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) nearest[i] = (features[i] - mean).squaredNorm();
+  for (int k = 0; k < want && k < static_cast<int>(frames.size()); ++k) {
+    const size_t pick = std::max_element(nearest.begin(), nearest.end()) - nearest.begin();
+    out.push_back(frames[pick]);
+    for (size_t i = 0; i < frames.size(); ++i)
+      nearest[i] = std::min(nearest[i], (features[i] - features[pick]).squaredNorm());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// How far the markers of `b` move relative to the rigid bone `a` on `frames`: the RMS distance
+// of their positions in a's frame from their mean, averaged over b's markers (metres).
+double RelativeMotion(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b,
+                      const std::vector<int>& frames) {
+  double total = 0;
+  int counted = 0;
+  for (int m : b.markers) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double sq = 0;
+    int n = 0;
+    for (int f : frames)
+      if (a.valid[f] && s.present(m, f)) {
+        const Eigen::Vector3d local = a.world_from_local[f].inverse() * s.positions[m][f];
+        sum += local;
+        sq += local.squaredNorm();
+        ++n;
+      }
+    if (n < 2) continue;
+    const Eigen::Vector3d mean = sum / n;
+    total += std::sqrt(std::max(0.0, sq / n - mean.squaredNorm()));
+    ++counted;
+  }
+  return counted ? total / counted : 0;
+}
+
+// A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
+// Where the joint has a parent joint P and one child joint D, its centre goes to the point of
+// the axis nearest the line P-D in the frame where the limb is straightest (the T-pose): limbs
+// are straight there, hip, knee and ankle centres on one line.
+void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstimationOptions& o,
+                       GrownStructure* out) {
+  auto& joints = out->joints;
+  for (size_t k = 0; k < joints.size(); ++k) {
+    const int a = joints[k].bone_a, b = joints[k].bone_b;
+    const BoneMotion& fa = frame_of[a];
+    const BoneMotion& fb = frame_of[b];
+    if (!fa.rigid || !fb.rigid) continue;
+    int proximal = -1, distal = -1, distal_count = 0;
+    for (size_t q = 0; q < joints.size(); ++q) {
+      if (joints[q].bone_b == a) proximal = static_cast<int>(q);
+      if (joints[q].bone_a == b) {
+        distal = static_cast<int>(q);
+        ++distal_count;
+      }
+    }
+    if (proximal < 0 || distal_count != 1) continue;
+    // Relative rotations (in a's frame) about a reference: a hinge's stay on one line.
+    std::vector<int> frames;
+    for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
+      if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
+    if (frames.size() < 20) continue;
+    const size_t step = std::max<size_t>(1, frames.size() / 400);
+    const Eigen::Matrix3d ref = fa.world_from_local[frames[0]].linear().transpose() *
+                                fb.world_from_local[frames[0]].linear();
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    int n = 0;
+    for (size_t i = 0; i < frames.size(); i += step) {
+      const int f = frames[i];
+      const Eigen::Matrix3d rel =
+          fa.world_from_local[f].linear().transpose() * fb.world_from_local[f].linear();
+      const Eigen::Vector3d v =
+          model::RotationVectorFromQuaternion(Eigen::Quaterniond(rel * ref.transpose()));
+      scatter += v * v.transpose();
+      ++n;
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / n);
+    const double s0 = std::sqrt(std::max(0.0, eig.eigenvalues()(2)));
+    const double s1 = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
+    if (s0 < 0.15 || s1 > o.hinge_ratio * s0) continue;
+    const Eigen::Vector3d u = eig.eigenvectors().col(2);
+    // The straightest frame of P - centre - D.
+    const auto& wp = joints[proximal].world;
+    const auto& wc = joints[k].world;
+    const auto& wd = joints[distal].world;
+    int straight = -1;
+    double best = 0;
+    for (int f : frames) {
+      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
+      const double r = (wp[f] - wd[f]).norm() / ((wp[f] - wc[f]).norm() + (wc[f] - wd[f]).norm());
+      if (r > best) {
+        best = r;
+        straight = f;
+      }
+    }
+    if (straight < 0) continue;
+    const Eigen::Isometry3d local = fa.world_from_local[straight].inverse();
+    const Eigen::Vector3d c = local * wc[straight], p = local * wp[straight],
+                          d2 = local * wd[straight] - p;
+    // Closest point of the line c + s u to the line p + t d2.
+    const Eigen::Vector3d w0 = c - p;
+    const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
+    const double denom = cc - bb * bb;
+    if (denom < 1e-9) continue;
+    const double shift = std::clamp((bb * ee - cc * dd) / denom, -o.max_hinge_shift_m,
+                                    o.max_hinge_shift_m);
+    for (int f = 0; f < static_cast<int>(wc.size()); ++f)
+      if (IsPresent(joints[k].world[f]) && fa.valid[f])
+        joints[k].world[f] += shift * (fa.world_from_local[f].linear() * u);
+    joints[k].centre_in_a += shift * u;
+    joints[k].hinge = true;
+  }
+}
+
+}  // namespace
+
+GrownStructure GrowStructure(const LabelledSequence& sequence,
+                             const std::vector<BoneMotion>& bones,
+                             const JointEstimationOptions& options, double max_cost_m) {
+  const int n = static_cast<int>(bones.size());
+  GrownStructure out;
+  out.cost.assign(n, std::vector<double>(n, std::numeric_limits<double>::infinity()));
+  if (n == 0) return out;
+  LabelledSequence work = sequence;
+  std::vector<BoneMotion> frame_of = bones;  // augmented once attached
+  // The best-determined bone first: rigid, with the most markers.
+  int root = -1;
+  for (int b = 0; b < n; ++b)
+    if (bones[b].rigid && (root < 0 || bones[b].markers.size() > bones[root].markers.size()))
+      root = b;
+  if (root < 0) {
+    out.unattached.resize(n);
+    std::iota(out.unattached.begin(), out.unattached.end(), 0);
+    return out;
+  }
+  std::vector<char> in_tree(n, 0);
+  in_tree[root] = 1;
+  out.root = root;
+  // Sample solutions of (in-tree a, outside b), computed once a has its frame.
+  std::vector<std::vector<JointEstimate>> candidate(n, std::vector<JointEstimate>(n));
+  std::vector<std::vector<char>> tried(n, std::vector<char>(n, 0));
+  // A bone with one marker has no frame of its own: it is attached only once every bone with
+  // more markers that could be its parent is in the tree (else a finger marker circling the
+  // elbow axis would join the upper arm before the forearm is there to take it). It can still
+  // be the parent of a rigid bone (a thigh whose knee marker clustered with the shank).
+  bool leaves = false;
+  std::vector<std::vector<int>> virtuals(n);
+  for (int added = 1; added < n; ++added) {
+    double best = std::numeric_limits<double>::infinity();
+    int ba = -1, bb = -1;
+    for (int a = 0; a < n; ++a) {
+      if (!in_tree[a]) continue;
+      for (int b = 0; b < n; ++b) {
+        if (in_tree[b] || (!leaves && bones[b].markers.size() < 2)) continue;
+        if (!frame_of[a].rigid && !bones[b].rigid) continue;
+        if (!tried[a][b]) {
+          tried[a][b] = 1;
+          const BoneMotion& rigid = frame_of[a].rigid ? frame_of[a] : bones[b];
+          const BoneMotion& other = frame_of[a].rigid ? bones[b] : frame_of[a];
+          const std::vector<int> frames = DiverseSamples(work, rigid, other, options.sample_frames);
+          JointEstimate j = SolveJoint(work, frame_of[a], bones[b], frames, options);
+          j.bone_a = a;
+          j.bone_b = b;
+          if (j.feasible && !other.rigid) {
+            // A sphere fit is only evidence when the markers sweep over it: a marker that barely
+            // moves relative to a fits any sphere.
+            const double motion = RelativeMotion(work, rigid, other, frames);
+            const double ratio = options.min_relative_motion_m / std::max(motion, 1e-6);
+            if (ratio > 1) j.cost_m *= ratio * ratio;
+          }
+          out.cost[a][b] = out.cost[b][a] = j.feasible ? j.cost_m
+                                                       : std::numeric_limits<double>::infinity();
+          candidate[a][b] = std::move(j);
+        }
+        if (out.cost[a][b] < best) {
+          best = out.cost[a][b];
+          ba = a;
+          bb = b;
+        }
+      }
+    }
+    if (ba < 0 || best > max_cost_m) {
+      if (leaves) break;
+      leaves = true;
+      --added;
+      continue;
+    }
+    in_tree[bb] = 1;
+    JointEstimate joint = SolveJointAllFrames(work, frame_of[ba], bones[bb], options,
+                                              candidate[ba][bb]);
+    out.sample_costs.push_back(best);
+    // Each side without a frame of its own gets the joint centre as one more point.
+    for (int side : {ba, bb}) {
+      if (bones[side].rigid) continue;
+      work.positions.push_back(joint.world);
+      virtuals[side].push_back(work.marker_count() - 1);
+      std::vector<int> markers = bones[side].markers;
+      markers.insert(markers.end(), virtuals[side].begin(), virtuals[side].end());
+      frame_of[side] = EstimateBoneMotion(work, markers);
+      std::fill(tried[side].begin(), tried[side].end(), 0);
+    }
+    out.joints.push_back(std::move(joint));
+  }
+  for (int b = 0; b < n; ++b)
+    if (!in_tree[b]) out.unattached.push_back(b);
+  PlaceHingeCentres(frame_of, options, &out);
+  return out;
+}
+
 SkeletonStructure FindStructure(const LabelledSequence& sequence,
                                 const std::vector<BoneMotion>& bones,
                                 const JointEstimationOptions& options) {
@@ -420,19 +696,8 @@ SkeletonStructure FindStructure(const LabelledSequence& sequence,
   for (int a = 0; a < n; ++a)
     for (int b = a + 1; b < n; ++b) {
       if (!Feasible(bones[a], bones[b])) continue;
-      std::vector<int> frames;
-      for (int f : samples)
-        if (Usable(sequence, bones[a], bones[b], f)) frames.push_back(f);
-      if (static_cast<int>(frames.size()) < options.sample_frames / 2) {
-        // Too few of the common samples show both bones: sample among the frames that do.
-        std::vector<int> usable;
-        for (int f = 0; f < sequence.frame_count; ++f)
-          if (Usable(sequence, bones[a], bones[b], f)) usable.push_back(f);
-        frames.clear();
-        const int want = std::min<int>(options.sample_frames, static_cast<int>(usable.size()));
-        for (int i = 0; i < want; ++i)
-          frames.push_back(usable[static_cast<size_t>(i) * usable.size() / want]);
-      }
+      const std::vector<int> frames =
+          PairSamples(sequence, bones[a], bones[b], samples, options.sample_frames);
       JointEstimate j = SolveJoint(sequence, bones[a], bones[b], frames, options);
       j.bone_a = a;
       j.bone_b = b;

@@ -34,11 +34,19 @@ struct JointEstimationOptions {
   // Scale of the Huber loss of the all-frame solve, metres.
   double huber_m = 0.01;
   // Weight of the prior towards the point between the bones, relative to the data.
-  double prior_weight = 0.03;
+  double prior_weight = 0.003;
   int max_iterations = 60;
   // Use every `frame_stride`-th frame to estimate the joint's constants in the all-frame solve;
   // the per-frame joint positions are still produced for every frame.
   int frame_stride = 1;
+  // Relative motion (RMS, metres) a one- or two-marker bone's markers must show in the parent's
+  // frame for their sphere fit to count at full weight; below it the cost grows quadratically.
+  double min_relative_motion_m = 0.015;
+  // A joint whose relative rotations spread off their main axis by less than this ratio is a
+  // hinge, and its centre is placed on the axis (GrowStructure).
+  double hinge_ratio = 0.2;
+  // Largest move of a hinge centre along its axis, metres.
+  double max_hinge_shift_m = 0.12;
 };
 
 // The joint between bones a and b.
@@ -55,6 +63,8 @@ struct JointEstimate {
   int frames_used = 0;
   // Whether the pair can have a joint at all (enough markers, frames seen together).
   bool feasible = false;
+  // Whether the joint is a hinge whose centre was placed on its axis by the limb's line.
+  bool hinge = false;
   // Per frame: the joint centre in the world, MissingPoint() where it is undetermined.
   std::vector<Eigen::Vector3d> world;
 };
@@ -80,6 +90,30 @@ struct SkeletonStructure {
   // cost[a][b]: the joint cost of every pair on the samples (metres; +inf when infeasible).
   std::vector<std::vector<double>> cost;
 };
+
+// The structure grown Prim-style from the best-determined bone (rigid, most markers): at each
+// step the lowest-cost joint between a bone in the tree (which has a frame) and one outside,
+// where the outside bone is rigid too or has its markers at constant distances from a point
+// fixed in the inside bone (a sphere fit, weighted by how far the markers sweep). The joint is
+// then solved over all frames, and a bone with one or two markers gets a frame from them plus
+// the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
+// `max_cost_m` stay out. A hinge's centre, which the data leave free along its axis, is put on
+// the line between its neighbouring joints in the frame where that limb is straightest.
+struct GrownStructure {
+  int root = -1;
+  // In the order attached: bone_a is in the tree (the parent), bone_b the bone attached; every
+  // one solved over all frames (`world` filled).
+  std::vector<JointEstimate> joints;
+  // The sample cost (weighted) that chose each joint, metres.
+  std::vector<double> sample_costs;
+  // Bones no acceptable joint attached.
+  std::vector<int> unattached;
+  // cost[a][b] of every pair evaluated (+inf otherwise), metres.
+  std::vector<std::vector<double>> cost;
+};
+GrownStructure GrowStructure(const LabelledSequence& sequence,
+                             const std::vector<BoneMotion>& bones,
+                             const JointEstimationOptions& options, double max_cost_m);
 
 // Pairwise costs on the sampled frames and their minimum spanning tree (Prim). Bones that
 // cannot be joined to any other stay out of the tree (`joints` then has fewer than n-1 edges).

@@ -57,51 +57,34 @@ double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen:
   return std::sqrt(std::max(0.0, s2 / n - m * m));
 }
 
-// Keeps the joints of the tree whose sample cost is acceptable and the connected component with
-// the most markers; `keep[b]` marks the bones that stay.
-std::vector<JointEstimate> PruneTree(const std::vector<JointEstimate>& joints,
-                                     const std::vector<BoneMotion>& bones, double max_cost,
-                                     std::vector<char>* keep, std::vector<std::string>* warnings) {
-  const int n = static_cast<int>(bones.size());
-  std::vector<JointEstimate> good;
-  for (const auto& j : joints) {
-    if (j.cost_m <= max_cost) {
-      good.push_back(j);
-    } else {
-      warnings->push_back("bones " + std::to_string(j.bone_a) + " and " +
-                          std::to_string(j.bone_b) + " fit no joint (cost " +
-                          std::to_string(j.cost_m * 1000) + " mm): the tree is cut there");
+// Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
+// sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
+bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
+                               const GrownStructure& grown,
+                               std::vector<std::vector<int>>* markers_of_bone) {
+  auto rigid_with = [&](int m, const std::vector<int>& bone) {
+    int partners = 0;
+    for (int x : bone) {
+      if (x == m || !std::isfinite(stddev(m, x))) continue;
+      if (stddev(m, x) > rigid_std) return false;
+      ++partners;
+    }
+    return partners > 0;
+  };
+  bool moved = false;
+  for (const auto& j : grown.joints) {
+    auto& parent = (*markers_of_bone)[j.bone_a];
+    auto& child = (*markers_of_bone)[j.bone_b];
+    for (size_t k = 0; k < child.size() && child.size() > 1; ++k) {
+      const int m = child[k];
+      if (!rigid_with(m, parent) || !rigid_with(m, child)) continue;
+      parent.push_back(m);
+      child.erase(child.begin() + k);
+      --k;
+      moved = true;
     }
   }
-  std::vector<int> component(n, -1);
-  int components = 0;
-  for (int s = 0; s < n; ++s) {
-    if (component[s] >= 0) continue;
-    std::vector<int> stack{s};
-    component[s] = components;
-    while (!stack.empty()) {
-      const int u = stack.back();
-      stack.pop_back();
-      for (const auto& j : good) {
-        const int v = j.bone_a == u ? j.bone_b : (j.bone_b == u ? j.bone_a : -1);
-        if (v >= 0 && component[v] < 0) {
-          component[v] = components;
-          stack.push_back(v);
-        }
-      }
-    }
-    ++components;
-  }
-  std::vector<size_t> markers(components, 0);
-  for (int b = 0; b < n; ++b) markers[component[b]] += bones[b].markers.size();
-  const int main = static_cast<int>(std::max_element(markers.begin(), markers.end()) -
-                                    markers.begin());
-  keep->assign(n, 0);
-  for (int b = 0; b < n; ++b) (*keep)[b] = component[b] == main;
-  std::vector<JointEstimate> out;
-  for (const auto& j : good)
-    if ((*keep)[j.bone_a]) out.push_back(j);
-  return out;
+  return moved;
 }
 
 Status CheckDuration(int frames, double rate_hz, const std::string& source,
@@ -173,25 +156,44 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
 
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
-  std::vector<BoneMotion> bones;
-  for (const auto& markers : clusters->markers_of_bone)
-    bones.push_back(EstimateBoneMotion(seq, markers));
-  SkeletonStructure structure = FindStructure(seq, bones, options.joints);
-  std::vector<char> keep;
-  std::vector<JointEstimate> tree =
-      PruneTree(structure.joints, bones, options.max_joint_cost_m, &keep, &sum.warnings);
-  if (tree.empty())
+  std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
+  const double rigid_std = std::max(options.clustering.noise_floor_m,
+                                    options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  GrownStructure grown;
+  for (int round = 0; round < 3; ++round) {
+    std::vector<BoneMotion> bones;
+    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
+    grown = GrowStructure(seq, bones, options.joints, options.max_joint_cost_m);
+    // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
+    // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
+    if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
+  }
+  std::vector<char> keep(nb, 0);
+  if (grown.root >= 0) keep[grown.root] = 1;
+  for (const auto& j : grown.joints) keep[j.bone_b] = 1;
+  const std::vector<JointEstimate>& solved = grown.joints;
+  sum.sample_costs = grown.sample_costs;
+  for (int b : grown.unattached) {
+    std::string markers;
+    for (int m : clustered[b]) markers += " " + std::to_string(m);
+    double cheapest = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < nb; ++a)
+      if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
+    sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
+                           " markers (labelled" + markers +
+                           ") joins the skeleton nowhere: its cheapest joint costs " +
+                           std::to_string(cheapest * 1000) + " mm, more than " +
+                           std::to_string(options.max_joint_cost_m * 1000) + " mm");
+  }
+  if (solved.empty())
     return FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
                               std::to_string(options.max_joint_cost_m * 1000) + " mm)");
-  Report(progress, context, "solving joint centres over all frames", 0.45);
-  std::vector<JointEstimate> solved;
-  for (size_t j = 0; j < tree.size(); ++j) {
-    solved.push_back(SolveJointAllFrames(seq, bones[tree[j].bone_a], bones[tree[j].bone_b],
-                                         options.joints, tree[j]));
-    sum.sample_costs.push_back(tree[j].cost_m);
-    Report(progress, context, "solving joint centres over all frames",
-           0.45 + 0.4 * (j + 1) / tree.size());
-  }
+  if (!grown.unattached.empty() && !options.allow_unattached_bones)
+    return FailedPrecondition(source + ": the skeleton's tree does not fit: " +
+                              std::to_string(grown.unattached.size()) + " of " +
+                              std::to_string(nb) + " bones join it nowhere (" +
+                              sum.warnings.back() + ")");
+  Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1.
   std::vector<int> new_index(nb, -1);
@@ -199,9 +201,9 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   for (int b = 0; b < nb; ++b)
     if (keep[b]) {
       new_index[b] = static_cast<int>(markers_of_bone.size());
-      markers_of_bone.push_back(clusters->markers_of_bone[b]);
+      markers_of_bone.push_back(clustered[b]);
     } else {
-      for (int m : clusters->markers_of_bone[b]) sum.unused_markers.push_back(m);
+      for (int m : clustered[b]) sum.unused_markers.push_back(m);
     }
   const int k = static_cast<int>(markers_of_bone.size());
 

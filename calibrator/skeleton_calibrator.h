@@ -36,6 +36,9 @@ struct SkeletonCalibrationOptions {
   // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
   // left out (a ghost track, a loose marker), metres RMS.
   double max_joint_cost_m = 0.025;
+  // Whether a skeleton may leave out bones that join it nowhere (their markers then unused, and
+  // warned about); false: that is an error, the tree does not fit the data.
+  bool allow_unattached_bones = false;
   // Fewer frames than this is an error, seconds of motion.
   double min_duration_s = 2.0;
   // Largest marker displacement below which the sequence has no motion, metres.

@@ -18,6 +18,7 @@ constexpr double kImpossible = -1e18;
 // bone length to the template's proportion. Skipping costs less than truncating so that a head
 // on the chest is Head (Neck skipped), not Neck.
 constexpr double kSkipPenalty = 0.1;
+constexpr double kLimbSkipPenalty = 0.6;
 constexpr double kTruncatePenalty = 0.15;
 constexpr double kLengthWeight = 3.0;
 constexpr double kRootDepthPenalty = 0.4;
@@ -89,8 +90,7 @@ class Matcher {
         for (int tt : nodes) {
           const double sub = Best(kids[c].first, u, kids[c].second, tt);
           if (sub <= kImpossible / 2) continue;
-          const double v = sub - kSkipPenalty * (tpl_.depth[tt] - tpl_.depth[t] - 1) +
-                           LengthTerm(via, kids[c].second, t, tt);
+          const double v = sub - SkipCost(t, tt) + LengthTerm(via, kids[c].second, t, tt);
           if (v > value[c][b]) {
             value[c][b] = v;
             where[c][b] = tt;
@@ -144,6 +144,20 @@ class Matcher {
     std::vector<int> assign;
   };
 
+  // Template bones strictly between t and its descendant tt, skipped. Marker sets leave the
+  // short bones bare (spine, neck, clavicles, toes) and those are cheap to skip; a long limb bone
+  // always carries markers, so skipping one (naming an upper arm "Shoulder") costs much more.
+  double SkipCost(int t, int tt) const {
+    double cost = 0;
+    for (int x = tpl_.parent[tt]; x != t && x >= 0; x = tpl_.parent[x]) {
+      const std::string_view name = model::kHumanoidTemplate[x].name;
+      const bool bare = name == "Spine" || name == "Neck" || name.ends_with("Shoulder") ||
+                        name.ends_with("Toes");
+      cost += bare ? kSkipPenalty : kLimbSkipPenalty;
+    }
+    return cost;
+  }
+
   // Calibrated length of the bone between joints `in` and `out` against the template path.
   double LengthTerm(int in, int out, int t_from, int t_to) const {
     if (in < 0) return 0;
@@ -167,7 +181,9 @@ Eigen::Vector3d Centroid(const std::vector<Eigen::Vector3d>& points) {
   return points.empty() ? c : Eigen::Vector3d(c / points.size());
 }
 
-bool StartsWith(std::string_view s, std::string_view p) { return s.substr(0, p.size()) == p; }
+
+void SwapMirroredLimbs(const Eigen::Vector3d& left, const TreeGeometry& g,
+                       std::vector<std::string>* names);
 
 // Swaps Left/Right names where the geometry says the matcher picked the mirror image.
 void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
@@ -217,17 +233,33 @@ void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
     notes->push_back("left/right: no feet to tell the facing direction; sides kept as matched");
     return;
   }
-  const Eigen::Vector3d left = up.cross(forward.normalized());
-  for (const char* limb : {"UpperLeg", "UpperArm", "Shoulder", "LowerLeg", "LowerArm"}) {
-    const int l = find(std::string("Left") + limb), r = find(std::string("Right") + limb);
-    if (l < 0 || r < 0) continue;
-    const double side = (centroid_of(l) - centroid_of(r)).dot(left);
-    if (side >= 0) return;  // the first pair found decides for the whole body (one handedness)
-    for (auto& name : *names) {
-      if (StartsWith(name, "Left")) name = "Right" + name.substr(4);
-      else if (StartsWith(name, "Right")) name = "Left" + name.substr(5);
+  SwapMirroredLimbs(up.cross(forward.normalized()), g, names);
+}
+
+// The matcher places the arms and the legs independently, so each limb pair is checked on its
+// own: the bone named Left must lie on the `left` side of its Right twin.
+void SwapMirroredLimbs(const Eigen::Vector3d& left, const TreeGeometry& g,
+                       std::vector<std::string>* names) {
+  auto find = [&](const std::string& name) {
+    for (size_t i = 0; i < names->size(); ++i)
+      if ((*names)[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  const std::vector<std::vector<std::string>> limbs = {
+      {"Shoulder", "UpperArm", "LowerArm", "Hand"}, {"UpperLeg", "LowerLeg", "Foot", "Toes"}};
+  for (const auto& limb : limbs) {
+    double side = 0;
+    for (const auto& part : limb) {
+      const int l = find("Left" + part), r = find("Right" + part);
+      if (l >= 0 && r >= 0 && !g.markers_at_rest[l].empty() && !g.markers_at_rest[r].empty())
+        side += (Centroid(g.markers_at_rest[l]) - Centroid(g.markers_at_rest[r])).dot(left);
     }
-    return;
+    if (side >= 0) continue;
+    for (auto& name : *names)
+      for (const auto& part : limb) {
+        if (name == "Left" + part) name = "Right" + part;
+        else if (name == "Right" + part) name = "Left" + part;
+      }
   }
 }
 

@@ -124,11 +124,16 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
   for (const auto& j : c.joints) {
     const int tb = gym.truth.FindBone(j.bone);
     if (tb < 0) continue;
+    double jsq = 0;
+    long long jn = 0;
     for (size_t f = 0; f < j.world.size(); ++f)
       if (IsPresent(j.world[f])) {
-        sq += (j.world[f] - gym.joints[tb][f]).squaredNorm();
-        ++n;
+        jsq += (j.world[f] - gym.joints[tb][f]).squaredNorm();
+        ++jn;
       }
+    sq += jsq;
+    n += jn;
+    if (getenv("DIAG")) std::cout << "  joint " << j.bone << " RMS " << std::sqrt(jsq / std::max(1LL, jn)) * 1000 << " mm over " << jn << " frames\n";
     // Joint-to-joint length against the truth rest offset, where the parent is not the root.
     const int tp = gym.truth.bone(tb).parent;
     if (tp >= 0 && gym.truth.bone(tp).parent >= 0) {
@@ -220,6 +225,11 @@ sim::ScenarioOptions StudioOptions(const StudioCase& c) {
   o.wobble_m = 0.002;
   o.occlusion = 0.2;
   o.ghost_rate = c.ghost_rate;
+  if (getenv("DIAG_CLEAN")) {
+    o.wobble_m = 0;
+    o.occlusion = 0;
+    o.camera_occlusion = false;
+  }
   return o;
 }
 

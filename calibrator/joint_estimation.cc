@@ -557,6 +557,16 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
     const double s1 = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
     if (s0 < 0.15 || s1 > o.hinge_ratio * s0) continue;
     const Eigen::Vector3d u = eig.eigenvectors().col(2);
+    // How far the rotations carry the axis itself: a shift of the centre along u moves the
+    // fitted joint by this much per metre, so above it the data do fix the point on the axis.
+    double carried = 0;
+    for (size_t i = 0; i < frames.size(); i += step) {
+      const int f = frames[i];
+      const Eigen::Matrix3d rel =
+          fa.world_from_local[f].linear().transpose() * fb.world_from_local[f].linear();
+      carried += (rel * ref.transpose() * u - u).squaredNorm();
+    }
+    if (std::sqrt(carried / n) > o.hinge_axis_motion_rad) continue;
     // The straightest frame of P - centre - D.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;

@@ -57,6 +57,42 @@ double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen:
   return std::sqrt(std::max(0.0, s2 / n - m * m));
 }
 
+// A marker on a joint's axis keeps its distances to the markers of both bones, and the
+// clustering may put it on either: a thigh left with one marker (LTHI) because the knee marker
+// went to the shank cannot carry the shank. A bone of one marker therefore takes the marker of
+// another bone that is rigid with it (the most rigid one, each marker moved at most once); the
+// move to the parent after the structure is known (MoveJointMarkersToParents) undoes it where
+// the one-marker bone is really a leaf (a hand taking a wrist marker).
+void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
+                          std::vector<std::vector<int>>* bones) {
+  std::vector<char> moved(stddev.rows(), 0);
+  for (int pass = 0; pass < static_cast<int>(bones->size()); ++pass) {
+    bool changed = false;
+    for (size_t x = 0; x < bones->size(); ++x) {
+      if ((*bones)[x].size() != 1) continue;
+      const int single = (*bones)[x][0];
+      int best_bone = -1, best_marker = -1;
+      double best = rigid_std;
+      for (size_t c = 0; c < bones->size(); ++c) {
+        if (c == x || (*bones)[c].size() < 2) continue;
+        for (int m : (*bones)[c])
+          if (!moved[m] && stddev(single, m) <= best) {
+            best = stddev(single, m);
+            best_bone = static_cast<int>(c);
+            best_marker = m;
+          }
+      }
+      if (best_bone < 0) continue;
+      auto& from = (*bones)[best_bone];
+      from.erase(std::find(from.begin(), from.end(), best_marker));
+      (*bones)[x].push_back(best_marker);
+      moved[best_marker] = moved[single] = 1;
+      changed = true;
+    }
+    if (!changed) break;
+  }
+}
+
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
 // sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
 bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
@@ -159,6 +195,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
   const double rigid_std = std::max(options.clustering.noise_floor_m,
                                     options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);
   GrownStructure grown;
   for (int round = 0; round < 3; ++round) {
     std::vector<BoneMotion> bones;

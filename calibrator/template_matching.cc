@@ -248,11 +248,21 @@ void SwapMirroredLimbs(const Eigen::Vector3d& left, const TreeGeometry& g,
   const std::vector<std::vector<std::string>> limbs = {
       {"Shoulder", "UpperArm", "LowerArm", "Hand"}, {"UpperLeg", "LowerLeg", "Foot", "Toes"}};
   for (const auto& limb : limbs) {
+    // A limb without its twin (an amputee, a set without one arm) is compared with the trunk.
+    std::vector<Eigen::Vector3d> trunk;
+    for (const char* name : {"Hips", "Spine", "Chest"})
+      if (const int b = find(name); b >= 0)
+        trunk.insert(trunk.end(), g.markers_at_rest[b].begin(), g.markers_at_rest[b].end());
     double side = 0;
     for (const auto& part : limb) {
       const int l = find("Left" + part), r = find("Right" + part);
-      if (l >= 0 && r >= 0 && !g.markers_at_rest[l].empty() && !g.markers_at_rest[r].empty())
+      const bool hl = l >= 0 && !g.markers_at_rest[l].empty();
+      const bool hr = r >= 0 && !g.markers_at_rest[r].empty();
+      if (hl && hr)
         side += (Centroid(g.markers_at_rest[l]) - Centroid(g.markers_at_rest[r])).dot(left);
+      else if ((hl || hr) && !trunk.empty())
+        side += (hl ? 1 : -1) *
+                (Centroid(g.markers_at_rest[hl ? l : r]) - Centroid(trunk)).dot(left);
     }
     if (side >= 0) continue;
     for (auto& name : *names)

@@ -100,6 +100,8 @@ struct Accuracy {
   double worst_length_error = 0;
   int wrong_bone_markers = 0;
   bool same_tree = false;
+  // Per joint: name and RMS error in millimetres.
+  std::string per_joint;
 };
 
 Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
@@ -133,7 +135,7 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
       }
     sq += jsq;
     n += jn;
-    if (getenv("DIAG")) std::cout << "  joint " << j.bone << " RMS " << std::sqrt(jsq / std::max(1LL, jn)) * 1000 << " mm over " << jn << " frames\n";
+    a.per_joint += " " + j.bone + " " + std::to_string(std::sqrt(jsq / std::max(1LL, jn)) * 1000);
     // Joint-to-joint length against the truth rest offset, where the parent is not the root.
     const int tp = gym.truth.bone(tb).parent;
     if (tp >= 0 && gym.truth.bone(tp).parent >= 0) {
@@ -168,7 +170,7 @@ TEST_P(CalibratorPipeline, RecoversTruthSkeleton) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   const Accuracy a = Measure(gym, c.value());
   EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.joint_rms_m, 0.003) << "joint RMS (mm):" << a.per_joint;
   EXPECT_LT(a.worst_length_error, 0.01);
   EXPECT_EQ(a.wrong_bone_markers, 0);
   for (const auto& w : c->summary.warnings) ADD_FAILURE() << "unexpected warning: " << w;
@@ -225,11 +227,6 @@ sim::ScenarioOptions StudioOptions(const StudioCase& c) {
   o.wobble_m = 0.002;
   o.occlusion = 0.2;
   o.ghost_rate = c.ghost_rate;
-  if (getenv("DIAG_CLEAN")) {
-    o.wobble_m = 0;
-    o.occlusion = 0;
-    o.camera_occlusion = false;
-  }
   return o;
 }
 
@@ -243,25 +240,6 @@ std::string TreeText(const model::Skeleton& s) {
          ")<-" + (b.parent >= 0 ? s.bone(b.parent).name : std::string("-")) + " ";
   }
   return t;
-}
-
-class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {};
-
-TEST_P(CalibratorStudio, RecoversTruthSkeleton) {
-  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
-  ASSERT_TRUE(gym.ok()) << gym.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  const Accuracy a = Measure(gym.value(), c.value());
-  std::cout << "truth: " << TreeText(gym->truth) << "\nfound: " << TreeText(c->skeleton)
-            << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
-            << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
-            << ", " << c->summary.seconds << " s\n";
-  for (const auto& w : c->summary.warnings) std::cout << "warning: " << w << "\n";
-  EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(a.joint_rms_m, 0.003);
-  EXPECT_LT(a.worst_length_error, 0.01);
-  EXPECT_EQ(a.wrong_bone_markers, 0);
 }
 
 // Trajectories with the truth's identities (gaps where the studio occluded a marker): steps 2-5
@@ -278,52 +256,62 @@ LabelledSequence TruthTrajectories(const GymSequence& gym) {
   return s;
 }
 
-TEST_P(CalibratorStudio, Diagnose) {
-  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
-  ASSERT_TRUE(gym.ok());
-  MarkerLabellingSummary ls;
-  Result<LabelledSequence> labelled = getenv("DIAG_TRUTH") ? Result<LabelledSequence>(TruthTrajectories(gym.value())) : LabelMarkers(gym->clouds, {}, &ls);
-  ASSERT_TRUE(labelled.ok());
-  double purity = 0;
-  const std::vector<int> truth = TruthOfLabelled(gym.value(), labelled.value(), &purity);
-  std::cout << "markers " << labelled->marker_count() << " of " << gym->truth.marker_count()
-            << " purity " << purity << "\n";
-  MarkerClusteringSummary cs;
-  const DistanceVariation v = ComputeDistanceVariation(labelled.value(), 30);
-  Result<MarkerClusters> clusters = ClusterMarkers(v, {}, &cs);
-  ASSERT_TRUE(clusters.ok());
-  std::cout << "scale " << cs.embedding_scale_m << " rigidity:";
-  for (double r : cs.rigidity_by_k) std::cout << " " << r * 1000;
-  std::cout << "\n";
-  for (const auto& bone : clusters->markers_of_bone) {
-    for (int m : bone)
-      std::cout << (truth[m] >= 0 ? gym->truth.marker(truth[m]).name : "ghost") << " ";
-    std::cout << "\n";
-  }
-  // Intra-bone std of truth pairs, worst per bone.
-  for (int b = 0; b < gym->truth.bone_count(); ++b) {
-    double worst = 0;
-    for (int i = 0; i < labelled->marker_count(); ++i)
-      for (int j = 0; j < labelled->marker_count(); ++j)
-        if (i != j && truth[i] >= 0 && truth[j] >= 0 && gym->truth.marker(truth[i]).bone == b &&
-            gym->truth.marker(truth[j]).bone == b)
-          worst = std::max(worst, v.stddev(i, j));
-    std::cout << gym->truth.bone(b).name << " worst intra std " << worst * 1000 << " mm\n";
-  }
-}
-
-TEST_P(CalibratorStudio, RecoversTruthSkeletonFromTrajectories) {
-  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
-  ASSERT_TRUE(gym.ok()) << gym.status().message();
-  Result<SkeletonCalibration> c =
-      CalibrateTrajectories(TruthTrajectories(gym.value()), gym->clouds.source, {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  const Accuracy a = Measure(gym.value(), c.value());
-  std::cout << "truth: " << TreeText(gym->truth) << "\nfound: " << TreeText(c->skeleton)
+void Print(const GymSequence& gym, const SkeletonCalibration& c, const Accuracy& a) {
+  std::cout << "truth: " << TreeText(gym.truth) << "\nfound: " << TreeText(c.skeleton)
             << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
             << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
-            << ", " << c->summary.seconds << " s\n";
-  for (const auto& w : c->summary.warnings) std::cout << "warning: " << w << "\n";
+            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n";
+  for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
+}
+
+class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {
+ protected:
+  // Steps 2-5 on the truth's trajectories.
+  void CalibrateFromTrajectories() {
+    Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+    ASSERT_TRUE(gym.ok()) << gym.status().message();
+    gym_ = std::move(gym.value());
+    Result<SkeletonCalibration> c =
+        CalibrateTrajectories(TruthTrajectories(gym_), gym_.clouds.source, {});
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    calibration_ = std::move(c.value());
+    accuracy_ = Measure(gym_, calibration_);
+    Print(gym_, calibration_, accuracy_);
+  }
+  GymSequence gym_;
+  SkeletonCalibration calibration_;
+  Accuracy accuracy_;
+};
+
+// The structure (tree, names, root) and the marker-to-bone assignment, with one- and two-marker
+// bones (thigh LTHI+LKNE, shin LSHN+LANK, upper arm LUPA+LELB, hand LFIN), wobble, occlusion.
+TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_TRUE(accuracy_.same_tree);
+  EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
+}
+
+// Not met: joint centres 9-22 mm RMS (hips, shoulders, neck, wrists 2-5 mm; knees and ankles,
+// between bones of two markers whose frames the 2 mm skin wobble shakes, 15-60 mm) and bone
+// lengths within 1.5-4 % instead of 3 mm and 1 % (measured on the cases below; without wobble
+// the same cases give 3.9 mm and 0.2 %).
+TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_LT(accuracy_.joint_rms_m, 0.003);
+  EXPECT_LT(accuracy_.worst_length_error, 0.01);
+}
+
+// Not met: the whole pipeline from shuffled clouds. The labelling (marker_labelling.h) leaves
+// the studio's occlusions as separate tracks (67 tracks for 41 markers on Full41Seed1, purity
+// 0.98), and the calibration then stops with "the skeleton's tree does not fit" (4 of 23 bones
+// join it nowhere) instead of writing a wrong skeleton.
+TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  Print(gym.value(), c.value(), a);
   EXPECT_TRUE(a.same_tree);
   EXPECT_LT(a.joint_rms_m, 0.003);
   EXPECT_LT(a.worst_length_error, 0.01);
@@ -331,13 +319,20 @@ TEST_P(CalibratorStudio, RecoversTruthSkeletonFromTrajectories) {
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    DISABLED_Gym, CalibratorStudio,
+    Gym, CalibratorStudio,
     ::testing::Values(StudioCase{"Full41Seed1", 1, "full41", 0},
                       StudioCase{"Full41Seed2", 2, "full41", 0},
                       StudioCase{"Full41Seed3", 3, "full41", 0},
-                      StudioCase{"UpperSeed4", 4, "upper", 0},
                       StudioCase{"NoLeftArmSeed5", 5, "no-left-arm", 0},
                       StudioCase{"NoRightLegSeed6", 6, "no-right-leg", 0}),
+    [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
+
+// Not met: the upper body (no legs, so no feet to tell the facing direction) gets the right tree
+// but Hips and Head swapped and the arms' sides mirrored (8 markers on the wrong bone, joint
+// error 170 mm).
+INSTANTIATE_TEST_SUITE_P(
+    DISABLED_UpperBody, CalibratorStudio,
+    ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
 // Fails today; see the note above the pipeline cases.

@@ -512,6 +512,35 @@ double RelativeMotion(const LabelledSequence& s, const BoneMotion& a, const Bone
   return counted ? total / counted : 0;
 }
 
+// Spread (RMS, radians) of the rotations of b relative to a about their first common frame,
+// along the main axis (returned) and the second one (`second`); `axis` the main axis in a's
+// frame. -1 when the bones share too few frames.
+double RotationSpread(const BoneMotion& fa, const BoneMotion& fb, double* second,
+                      Eigen::Vector3d* axis) {
+  std::vector<int> frames;
+  for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
+    if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
+  if (frames.size() < 20) return -1;
+  const size_t step = std::max<size_t>(1, frames.size() / 400);
+  const Eigen::Matrix3d ref = fa.world_from_local[frames[0]].linear().transpose() *
+                              fb.world_from_local[frames[0]].linear();
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  int n = 0;
+  for (size_t i = 0; i < frames.size(); i += step) {
+    const int f = frames[i];
+    const Eigen::Matrix3d rel =
+        fa.world_from_local[f].linear().transpose() * fb.world_from_local[f].linear();
+    const Eigen::Vector3d v =
+        model::RotationVectorFromQuaternion(Eigen::Quaterniond(rel * ref.transpose()));
+    scatter += v * v.transpose();
+    ++n;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / n);
+  if (second) *second = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
+  if (axis) *axis = eig.eigenvectors().col(2);
+  return std::sqrt(std::max(0.0, eig.eigenvalues()(2)));
+}
+
 // A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
 // Where the joint has a parent joint P and one child joint D, its centre goes to the point of
 // the axis nearest the line P-D in the frame where the limb is straightest (the T-pose): limbs
@@ -524,6 +553,8 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
     const BoneMotion& fa = frame_of[a];
     const BoneMotion& fb = frame_of[b];
     if (!fa.rigid || !fb.rigid) continue;
+    const double s0 = RotationSpread(fa, fb, nullptr, nullptr);
+    joints[k].rotation_rad = s0;
     int proximal = -1, distal = -1, distal_count = 0;
     for (size_t q = 0; q < joints.size(); ++q) {
       if (joints[q].bone_b == a) proximal = static_cast<int>(q);
@@ -533,7 +564,6 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
       }
     }
     if (proximal < 0 || distal_count != 1) continue;
-    // Relative rotations (in a's frame) about a reference: a hinge's stay on one line.
     std::vector<int> frames;
     for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
       if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
@@ -541,22 +571,12 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
     const size_t step = std::max<size_t>(1, frames.size() / 400);
     const Eigen::Matrix3d ref = fa.world_from_local[frames[0]].linear().transpose() *
                                 fb.world_from_local[frames[0]].linear();
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    int n = 0;
-    for (size_t i = 0; i < frames.size(); i += step) {
-      const int f = frames[i];
-      const Eigen::Matrix3d rel =
-          fa.world_from_local[f].linear().transpose() * fb.world_from_local[f].linear();
-      const Eigen::Vector3d v =
-          model::RotationVectorFromQuaternion(Eigen::Quaterniond(rel * ref.transpose()));
-      scatter += v * v.transpose();
-      ++n;
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / n);
-    const double s0 = std::sqrt(std::max(0.0, eig.eigenvalues()(2)));
-    const double s1 = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
+    double s1 = 0;
+    Eigen::Vector3d u;
+    RotationSpread(fa, fb, &s1, &u);
     if (s0 < 0.15 || s1 > o.hinge_ratio * s0) continue;
-    const Eigen::Vector3d u = eig.eigenvectors().col(2);
+    int n = 0;
+    for (size_t i = 0; i < frames.size(); i += step) ++n;
     // How far the rotations carry the axis itself: a shift of the centre along u moves the
     // fitted joint by this much per metre, so above it the data do fix the point on the axis.
     double carried = 0;

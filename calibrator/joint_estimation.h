@@ -66,6 +66,8 @@ struct JointEstimate {
   int frames_used = 0;
   // Whether the pair can have a joint at all (enough markers, frames seen together).
   bool feasible = false;
+  // RMS rotation of the joint (radians) when both sides have a frame, else -1.
+  double rotation_rad = -1;
   // Whether the joint is a hinge whose centre was placed on its axis by the limb's line.
   bool hinge = false;
   // Per frame: the joint centre in the world, MissingPoint() where it is undetermined.

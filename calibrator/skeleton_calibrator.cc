@@ -93,6 +93,37 @@ void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
   }
 }
 
+// Soft tissue can make the markers of one bone look less rigid than the clustering's noise
+// level; the bone is then split in two joined by a joint that never turns. Such joints are
+// undone: the child's markers go to the parent. Returns whether any was.
+bool MergeStillJoints(const GrownStructure& grown, double min_rotation_rad,
+                      std::vector<std::vector<int>>* markers_of_bone) {
+  std::vector<int> into(markers_of_bone->size(), -1);
+  bool merged = false;
+  for (const auto& j : grown.joints)
+    if (j.rotation_rad >= 0 && j.rotation_rad < min_rotation_rad) {
+      int parent = j.bone_a;
+      while (into[parent] >= 0) parent = into[parent];
+      into[j.bone_b] = parent;
+      merged = true;
+    }
+  if (!merged) return false;
+  std::vector<std::vector<int>> out;
+  for (size_t b = 0; b < into.size(); ++b) {
+    int root = static_cast<int>(b);
+    while (into[root] >= 0) root = into[root];
+    if (root != static_cast<int>(b)) {
+      auto& target = (*markers_of_bone)[root];
+      target.insert(target.end(), (*markers_of_bone)[b].begin(), (*markers_of_bone)[b].end());
+      (*markers_of_bone)[b].clear();
+    }
+  }
+  for (auto& bone : *markers_of_bone)
+    if (!bone.empty()) out.push_back(std::move(bone));
+  *markers_of_bone = std::move(out);
+  return true;
+}
+
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
 // sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
 bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
@@ -203,9 +234,11 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     grown = GrowStructure(seq, bones, options.joints, options.max_joint_cost_m);
     // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
     // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
+    if (MergeStillJoints(grown, options.min_joint_rotation_rad, &clustered)) continue;
     if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
-  std::vector<char> keep(nb, 0);
+  const int bone_count = static_cast<int>(clustered.size());
+  std::vector<char> keep(bone_count, 0);
   if (grown.root >= 0) keep[grown.root] = 1;
   for (const auto& j : grown.joints) keep[j.bone_b] = 1;
   const std::vector<JointEstimate>& solved = grown.joints;
@@ -214,7 +247,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     std::string markers;
     for (int m : clustered[b]) markers += " " + std::to_string(m);
     double cheapest = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < nb; ++a)
+    for (int a = 0; a < bone_count; ++a)
       if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
     sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
                            " markers (labelled" + markers +
@@ -228,14 +261,14 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (!grown.unattached.empty() && !options.allow_unattached_bones)
     return FailedPrecondition(source + ": the skeleton's tree does not fit: " +
                               std::to_string(grown.unattached.size()) + " of " +
-                              std::to_string(nb) + " bones join it nowhere (" +
+                              std::to_string(bone_count) + " bones join it nowhere (" +
                               sum.warnings.back() + ")");
   Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1.
-  std::vector<int> new_index(nb, -1);
+  std::vector<int> new_index(bone_count, -1);
   std::vector<std::vector<int>> markers_of_bone;
-  for (int b = 0; b < nb; ++b)
+  for (int b = 0; b < bone_count; ++b)
     if (keep[b]) {
       new_index[b] = static_cast<int>(markers_of_bone.size());
       markers_of_bone.push_back(clustered[b]);

@@ -36,6 +36,9 @@ struct SkeletonCalibrationOptions {
   // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
   // left out (a ghost track, a loose marker), metres RMS.
   double max_joint_cost_m = 0.025;
+  // A joint between two bones with frames that turns less than this (RMS, radians) is no joint:
+  // soft tissue split one bone in two, and they are merged.
+  double min_joint_rotation_rad = 0.08;
   // Whether a skeleton may leave out bones that join it nowhere (their markers then unused, and
   // warned about); false: that is an error, the tree does not fit the data.
   bool allow_unattached_bones = false;

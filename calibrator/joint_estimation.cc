@@ -569,24 +569,12 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
       if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
     if (frames.size() < 20) continue;
     const size_t step = std::max<size_t>(1, frames.size() / 400);
-    const Eigen::Matrix3d ref = fa.world_from_local[frames[0]].linear().transpose() *
-                                fb.world_from_local[frames[0]].linear();
     double s1 = 0;
     Eigen::Vector3d u;
     RotationSpread(fa, fb, &s1, &u);
     if (s0 < 0.15 || s1 > o.hinge_ratio * s0) continue;
     int n = 0;
     for (size_t i = 0; i < frames.size(); i += step) ++n;
-    // How far the rotations carry the axis itself: a shift of the centre along u moves the
-    // fitted joint by this much per metre, so above it the data do fix the point on the axis.
-    double carried = 0;
-    for (size_t i = 0; i < frames.size(); i += step) {
-      const int f = frames[i];
-      const Eigen::Matrix3d rel =
-          fa.world_from_local[f].linear().transpose() * fb.world_from_local[f].linear();
-      carried += (rel * ref.transpose() * u - u).squaredNorm();
-    }
-    if (std::sqrt(carried / n) > o.hinge_axis_motion_rad) continue;
     // The straightest frame of P - centre - D.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;
@@ -612,6 +600,24 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
     if (denom < 1e-9) continue;
     const double shift = std::clamp((bb * ee - cc * dd) / denom, -o.max_hinge_shift_m,
                                     o.max_hinge_shift_m);
+    // Only where the data leave the point free: the shifted centre must stay as fixed in b's
+    // frame as the solved one (a ball joint that mostly swung about one axis fixes it).
+    auto spread_in_b = [&](const Eigen::Vector3d& centre) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      double sq = 0;
+      int count = 0;
+      for (size_t i = 0; i < frames.size(); i += step) {
+        const int f = frames[i];
+        const Eigen::Vector3d in_b =
+            fb.world_from_local[f].inverse() * (fa.world_from_local[f] * centre);
+        sum += in_b;
+        sq += in_b.squaredNorm();
+        ++count;
+      }
+      const Eigen::Vector3d mean = sum / count;
+      return std::sqrt(std::max(0.0, sq / count - mean.squaredNorm()));
+    };
+    if (spread_in_b(c + shift * u) > spread_in_b(c) + o.hinge_tolerance_m) continue;
     for (int f = 0; f < static_cast<int>(wc.size()); ++f)
       if (IsPresent(joints[k].world[f]) && fa.valid[f])
         joints[k].world[f] += shift * (fa.world_from_local[f].linear() * u);

@@ -44,10 +44,10 @@ struct JointEstimationOptions {
   double min_relative_motion_m = 0.015;
   // A joint whose relative rotations spread off their main axis by less than this ratio is a
   // hinge, and its centre is placed on the axis (GrowStructure).
-  double hinge_ratio = 0.3;
-  // ... and whose axis itself moves less than this (RMS, radians): its centre is not fixed by
-  // the data along the axis.
-  double hinge_axis_motion_rad = 0.1;
+  double hinge_ratio = 0.45;
+  // ... and whose centre, moved along the axis onto the limb line, stays fixed in the child's
+  // frame within this much more (RMS, metres) than the solved centre: the data do not fix it.
+  double hinge_tolerance_m = 0.006;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
 };

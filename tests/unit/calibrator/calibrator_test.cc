@@ -295,10 +295,13 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 9-22 mm RMS (hips, shoulders, neck, wrists 2-5 mm; knees and ankles,
-// between bones of two markers whose frames the 2 mm skin wobble shakes, 15-60 mm) and bone
-// lengths within 1.5-4 % instead of 3 mm and 1 % (measured on the cases below; without wobble
-// the same cases give 3.9 mm and 0.2 %).
+// Not met: joint centres 9.0-30.5 mm RMS over all joints (Full41Seed1 11.3, Seed2 10.8, Seed3
+// 9.0, NoLeftArmSeed5 30.5, NoRightLegSeed6 9.2) and worst bone length 1.9-3.1 % instead of 3 mm
+// and 1 %. Per joint: neck, shoulders, wrists 2-7 mm and hips 3-16 mm; knees 8-23 mm (one
+// left knee 99 mm), elbows 8-12 mm and ankles 7-37 mm: the joints between bones of two markers,
+// whose frames (two markers plus the parent's joint centre) the 2 mm skin wobble shakes, and the
+// hinges whose centre along the axis is set from the limb line. Without wobble Full41Seed1 gives
+// 3.9 mm and 0.2 %.
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(accuracy_.joint_rms_m, 0.003);

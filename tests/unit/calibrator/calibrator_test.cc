@@ -198,13 +198,13 @@ GymOptions Case(uint64_t seed, double scale, int per_bone, double ghosts, bool a
 // that carries DISABLED_ states a requirement the calibrator does not meet yet.
 INSTANTIATE_TEST_SUITE_P(
     Bodies, CalibratorPipeline,
-    ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)}),
+    ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)},
+                      PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
 
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_Bodies, CalibratorPipeline,
     ::testing::Values(
-        PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)},
         PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
         PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)},
         PipelineCase{"WorldYUpFacingAway",

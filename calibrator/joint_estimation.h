@@ -13,9 +13,11 @@
 // towards the point between the two bones fixes the free direction of a hinge (any point on its
 // axis fits) and keeps Kirk's cost from escaping to infinity.
 //
-// The structure: the joint cost (RMS residual, metres) of every pair of bones on ~20
-// pseudo-randomly sampled frames, and the minimum spanning tree of those costs. The joints of the
-// tree are then solved over all frames with Ceres (Huber loss), initialised from the samples.
+// The structure (GrowStructure, used by the calibrator): grown Prim-style from the best-determined
+// bone, each step the cheapest joint on ~20 frames chosen to span the pair's relative motion, a
+// bone of one or two markers given a frame by its joint centre (a virtual marker) so that it can
+// be a parent; each joint then solved over all frames with Ceres (Huber loss), initialised from
+// the samples. FindStructure is the plain minimum spanning tree over all pairs' costs.
 #pragma once
 
 #include <Eigen/Core>

@@ -334,9 +334,9 @@ INSTANTIATE_TEST_SUITE_P(
                       StudioCase{"NoRightLegSeed6", 6, "no-right-leg", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met: the upper body (no legs, so no feet to tell the facing direction) gets the right tree
-// but Hips and Head swapped and the arms' sides mirrored (8 markers on the wrong bone, joint
-// error 170 mm).
+// Not met: the upper body gets the right tree shape and arms (shoulder, elbow, wrist joints
+// 2.6-14 mm) but the trunk misnamed: 8 markers on the wrong bone and the Chest and Head joints
+// ~300 mm from the truth (joint RMS 170 mm overall).
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),

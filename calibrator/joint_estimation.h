@@ -13,9 +13,11 @@
 // towards the point between the two bones fixes the free direction of a hinge (any point on its
 // axis fits) and keeps Kirk's cost from escaping to infinity.
 //
-// The structure: the joint cost (RMS residual, metres) of every pair of bones on ~20
-// pseudo-randomly sampled frames, and the minimum spanning tree of those costs. The joints of the
-// tree are then solved over all frames with Ceres (Huber loss), initialised from the samples.
+// The structure (GrowStructure, used by the calibrator): grown Prim-style from the best-determined
+// bone, each step the cheapest joint on ~20 frames chosen to span the pair's relative motion, a
+// bone of one or two markers given a frame by its joint centre (a virtual marker) so that it can
+// be a parent; each joint then solved over all frames with Ceres (Huber loss), initialised from
+// the samples. FindStructure is the plain minimum spanning tree over all pairs' costs.
 #pragma once
 
 #include <Eigen/Core>
@@ -34,11 +36,22 @@ struct JointEstimationOptions {
   // Scale of the Huber loss of the all-frame solve, metres.
   double huber_m = 0.01;
   // Weight of the prior towards the point between the bones, relative to the data.
-  double prior_weight = 0.03;
+  double prior_weight = 0.003;
   int max_iterations = 60;
   // Use every `frame_stride`-th frame to estimate the joint's constants in the all-frame solve;
   // the per-frame joint positions are still produced for every frame.
   int frame_stride = 1;
+  // Relative motion (RMS, metres) a one- or two-marker bone's markers must show in the parent's
+  // frame for their sphere fit to count at full weight; below it the cost grows quadratically.
+  double min_relative_motion_m = 0.015;
+  // A joint whose relative rotations spread off their main axis by less than this ratio is a
+  // hinge, and its centre is placed on the axis (GrowStructure).
+  double hinge_ratio = 0.45;
+  // ... and whose centre, moved along the axis onto the limb line, stays fixed in the child's
+  // frame within this much more (RMS, metres) than the solved centre: the data do not fix it.
+  double hinge_tolerance_m = 0.006;
+  // Largest move of a hinge centre along its axis, metres.
+  double max_hinge_shift_m = 0.12;
 };
 
 // The joint between bones a and b.
@@ -55,6 +68,10 @@ struct JointEstimate {
   int frames_used = 0;
   // Whether the pair can have a joint at all (enough markers, frames seen together).
   bool feasible = false;
+  // RMS rotation of the joint (radians) when both sides have a frame, else -1.
+  double rotation_rad = -1;
+  // Whether the joint is a hinge whose centre was placed on its axis by the limb's line.
+  bool hinge = false;
   // Per frame: the joint centre in the world, MissingPoint() where it is undetermined.
   std::vector<Eigen::Vector3d> world;
 };
@@ -80,6 +97,30 @@ struct SkeletonStructure {
   // cost[a][b]: the joint cost of every pair on the samples (metres; +inf when infeasible).
   std::vector<std::vector<double>> cost;
 };
+
+// The structure grown Prim-style from the best-determined bone (rigid, most markers): at each
+// step the lowest-cost joint between a bone in the tree (which has a frame) and one outside,
+// where the outside bone is rigid too or has its markers at constant distances from a point
+// fixed in the inside bone (a sphere fit, weighted by how far the markers sweep). The joint is
+// then solved over all frames, and a bone with one or two markers gets a frame from them plus
+// the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
+// `max_cost_m` stay out. A hinge's centre, which the data leave free along its axis, is put on
+// the line between its neighbouring joints in the frame where that limb is straightest.
+struct GrownStructure {
+  int root = -1;
+  // In the order attached: bone_a is in the tree (the parent), bone_b the bone attached; every
+  // one solved over all frames (`world` filled).
+  std::vector<JointEstimate> joints;
+  // The sample cost (weighted) that chose each joint, metres.
+  std::vector<double> sample_costs;
+  // Bones no acceptable joint attached.
+  std::vector<int> unattached;
+  // cost[a][b] of every pair evaluated (+inf otherwise), metres.
+  std::vector<std::vector<double>> cost;
+};
+GrownStructure GrowStructure(const LabelledSequence& sequence,
+                             const std::vector<BoneMotion>& bones,
+                             const JointEstimationOptions& options, double max_cost_m);
 
 // Pairwise costs on the sampled frames and their minimum spanning tree (Prim). Bones that
 // cannot be joined to any other stay out of the tree (`joints` then has fewer than n-1 edges).

@@ -57,51 +57,111 @@ double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen:
   return std::sqrt(std::max(0.0, s2 / n - m * m));
 }
 
-// Keeps the joints of the tree whose sample cost is acceptable and the connected component with
-// the most markers; `keep[b]` marks the bones that stay.
-std::vector<JointEstimate> PruneTree(const std::vector<JointEstimate>& joints,
-                                     const std::vector<BoneMotion>& bones, double max_cost,
-                                     std::vector<char>* keep, std::vector<std::string>* warnings) {
-  const int n = static_cast<int>(bones.size());
-  std::vector<JointEstimate> good;
-  for (const auto& j : joints) {
-    if (j.cost_m <= max_cost) {
-      good.push_back(j);
-    } else {
-      warnings->push_back("bones " + std::to_string(j.bone_a) + " and " +
-                          std::to_string(j.bone_b) + " fit no joint (cost " +
-                          std::to_string(j.cost_m * 1000) + " mm): the tree is cut there");
-    }
-  }
-  std::vector<int> component(n, -1);
-  int components = 0;
-  for (int s = 0; s < n; ++s) {
-    if (component[s] >= 0) continue;
-    std::vector<int> stack{s};
-    component[s] = components;
-    while (!stack.empty()) {
-      const int u = stack.back();
-      stack.pop_back();
-      for (const auto& j : good) {
-        const int v = j.bone_a == u ? j.bone_b : (j.bone_b == u ? j.bone_a : -1);
-        if (v >= 0 && component[v] < 0) {
-          component[v] = components;
-          stack.push_back(v);
-        }
+// A marker on a joint's axis keeps its distances to the markers of both bones, and the
+// clustering may put it on either: a thigh left with one marker (LTHI) because the knee marker
+// went to the shank cannot carry the shank. A bone of one marker therefore takes the marker of
+// another bone that is rigid with it (the most rigid one, each marker moved at most once); the
+// move to the parent after the structure is known (MoveJointMarkersToParents) undoes it where
+// the one-marker bone is really a leaf (a hand taking a wrist marker).
+void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
+                          std::vector<std::vector<int>>* bones) {
+  std::vector<char> moved(stddev.rows(), 0);
+  for (int pass = 0; pass < static_cast<int>(bones->size()); ++pass) {
+    bool changed = false;
+    for (size_t x = 0; x < bones->size(); ++x) {
+      if ((*bones)[x].size() != 1) continue;
+      const int single = (*bones)[x][0];
+      int best_bone = -1, best_marker = -1;
+      double best = rigid_std;
+      for (size_t c = 0; c < bones->size(); ++c) {
+        if (c == x || (*bones)[c].size() < 2) continue;
+        for (int m : (*bones)[c])
+          if (!moved[m] && stddev(single, m) <= best) {
+            best = stddev(single, m);
+            best_bone = static_cast<int>(c);
+            best_marker = m;
+          }
       }
+      if (best_bone < 0) continue;
+      auto& from = (*bones)[best_bone];
+      from.erase(std::find(from.begin(), from.end(), best_marker));
+      (*bones)[x].push_back(best_marker);
+      moved[best_marker] = moved[single] = 1;
+      changed = true;
     }
-    ++components;
+    if (!changed) break;
   }
-  std::vector<size_t> markers(components, 0);
-  for (int b = 0; b < n; ++b) markers[component[b]] += bones[b].markers.size();
-  const int main = static_cast<int>(std::max_element(markers.begin(), markers.end()) -
-                                    markers.begin());
-  keep->assign(n, 0);
-  for (int b = 0; b < n; ++b) (*keep)[b] = component[b] == main;
-  std::vector<JointEstimate> out;
-  for (const auto& j : good)
-    if ((*keep)[j.bone_a]) out.push_back(j);
-  return out;
+}
+
+// Soft tissue can make the markers of one bone look less rigid than the clustering's noise
+// level; the bone is then split in two joined by a joint that never turns. Such joints are
+// undone: the child's markers go to the parent. Returns whether any was.
+bool MergeStillJoints(const GrownStructure& grown, double min_rotation_rad,
+                      std::vector<std::vector<int>>* markers_of_bone) {
+  std::vector<int> into(markers_of_bone->size(), -1);
+  bool merged = false;
+  for (const auto& j : grown.joints)
+    if (j.rotation_rad >= 0 && j.rotation_rad < min_rotation_rad) {
+      int parent = j.bone_a;
+      while (into[parent] >= 0) parent = into[parent];
+      into[j.bone_b] = parent;
+      merged = true;
+    }
+  if (!merged) return false;
+  std::vector<std::vector<int>> out;
+  for (size_t b = 0; b < into.size(); ++b) {
+    int root = static_cast<int>(b);
+    while (into[root] >= 0) root = into[root];
+    if (root != static_cast<int>(b)) {
+      auto& target = (*markers_of_bone)[root];
+      target.insert(target.end(), (*markers_of_bone)[b].begin(), (*markers_of_bone)[b].end());
+      (*markers_of_bone)[b].clear();
+    }
+  }
+  for (auto& bone : *markers_of_bone)
+    if (!bone.empty()) out.push_back(std::move(bone));
+  *markers_of_bone = std::move(out);
+  return true;
+}
+
+// Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
+// sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
+bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
+                               const GrownStructure& grown,
+                               std::vector<std::vector<int>>* markers_of_bone) {
+  auto rigid_with = [&](int m, const std::vector<int>& bone) {
+    int partners = 0;
+    for (int x : bone) {
+      if (x == m || !std::isfinite(stddev(m, x))) continue;
+      if (stddev(m, x) > rigid_std) return false;
+      ++partners;
+    }
+    return partners > 0;
+  };
+  bool moved = false;
+  for (const auto& j : grown.joints) {
+    auto& parent = (*markers_of_bone)[j.bone_a];
+    auto& child = (*markers_of_bone)[j.bone_b];
+    for (size_t k = 0; k < child.size() && child.size() > 1; ++k) {
+      const int m = child[k];
+      if (!rigid_with(m, parent) || !rigid_with(m, child)) continue;
+      parent.push_back(m);
+      child.erase(child.begin() + k);
+      --k;
+      moved = true;
+    }
+  }
+  return moved;
+}
+
+Status CheckDuration(int frames, double rate_hz, const std::string& source,
+                     const SkeletonCalibrationOptions& options) {
+  const double rate = rate_hz > 0 ? rate_hz : 120.0;
+  if (frames >= options.min_duration_s * rate) return Status::Ok();
+  return FailedPrecondition(source + ": " + std::to_string(frames) + " frames (" +
+                            std::to_string(frames / rate) +
+                            " s) are too few: a calibration needs at least " +
+                            std::to_string(options.min_duration_s) + " s of motion");
 }
 
 }  // namespace
@@ -110,25 +170,43 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               const SkeletonCalibrationOptions& options,
                                               CalibrationProgress progress, void* context) {
   const auto started = std::chrono::steady_clock::now();
-  SkeletonCalibration out;
-  SkeletonCalibrationSummary& sum = out.summary;
-  sum.source = clouds.source;
-  const double rate = clouds.rate_hz > 0 ? clouds.rate_hz : 120.0;
-  if (clouds.frame_count() < options.min_duration_s * rate)
-    return FailedPrecondition(clouds.source + ": " + std::to_string(clouds.frame_count()) +
-                              " frames (" + std::to_string(clouds.frame_count() / rate) +
-                              " s) are too few: a calibration needs at least " +
-                              std::to_string(options.min_duration_s) + " s of motion");
+  if (Status s = CheckDuration(clouds.frame_count(), clouds.rate_hz, clouds.source, options);
+      !s.ok())
+    return s;
 
   // Step 1: labelling.
   Report(progress, context, "labelling markers", 0.0);
-  Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &sum.labelling);
+  MarkerLabellingSummary labelling;
+  Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &labelling);
   if (!labelled.ok()) return labelled.status();
-  out.labelled = std::move(labelled.value());
+  Result<SkeletonCalibration> out =
+      CalibrateTrajectories(std::move(labelled.value()), clouds.source, options, progress, context);
+  if (!out.ok()) return out.status();
+  out->summary.labelling = std::move(labelling);
+  auto& warnings = out->summary.warnings;
+  warnings.insert(warnings.begin(), out->summary.labelling.warnings.begin(),
+                  out->summary.labelling.warnings.end());
+  out->summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return out;
+}
+
+Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
+                                                  const std::string& source,
+                                                  const SkeletonCalibrationOptions& options,
+                                                  CalibrationProgress progress, void* context) {
+  const auto started = std::chrono::steady_clock::now();
+  SkeletonCalibration out;
+  SkeletonCalibrationSummary& sum = out.summary;
+  sum.source = source;
+  if (Status s = CheckDuration(trajectories.frame_count, trajectories.rate_hz, source, options);
+      !s.ok())
+    return s;
+  out.labelled = std::move(trajectories);
   const LabelledSequence& seq = out.labelled;
   const double motion = LargestMotion(seq);
   if (motion < options.min_motion_m)
-    return FailedPrecondition(clouds.source + ": no motion (markers moved at most " +
+    return FailedPrecondition(source + ": no motion (markers moved at most " +
                               std::to_string(motion * 1000) +
                               " mm): the calibration needs the joints moved through their range");
 
@@ -137,43 +215,65 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   const DistanceVariation variation =
       ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
-  if (!clusters.ok()) return clusters.status().WithContext(clouds.source);
+  if (!clusters.ok()) return clusters.status().WithContext(source);
   const int nb = clusters->bone_count();
   if (nb < 2)
-    return FailedPrecondition(clouds.source + ": all markers move as one rigid body; no joint "
+    return FailedPrecondition(source + ": all markers move as one rigid body; no joint "
                               "can be calibrated");
 
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
-  std::vector<BoneMotion> bones;
-  for (const auto& markers : clusters->markers_of_bone)
-    bones.push_back(EstimateBoneMotion(seq, markers));
-  SkeletonStructure structure = FindStructure(seq, bones, options.joints);
-  std::vector<char> keep;
-  std::vector<JointEstimate> tree =
-      PruneTree(structure.joints, bones, options.max_joint_cost_m, &keep, &sum.warnings);
-  if (tree.empty())
-    return FailedPrecondition(clouds.source + ": no two bones share a joint (joint costs above " +
-                              std::to_string(options.max_joint_cost_m * 1000) + " mm)");
-  Report(progress, context, "solving joint centres over all frames", 0.45);
-  std::vector<JointEstimate> solved;
-  for (size_t j = 0; j < tree.size(); ++j) {
-    solved.push_back(SolveJointAllFrames(seq, bones[tree[j].bone_a], bones[tree[j].bone_b],
-                                         options.joints, tree[j]));
-    sum.sample_costs.push_back(tree[j].cost_m);
-    Report(progress, context, "solving joint centres over all frames",
-           0.45 + 0.4 * (j + 1) / tree.size());
+  std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
+  const double rigid_std = std::max(options.clustering.noise_floor_m,
+                                    options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);
+  GrownStructure grown;
+  for (int round = 0; round < 3; ++round) {
+    std::vector<BoneMotion> bones;
+    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
+    grown = GrowStructure(seq, bones, options.joints, options.max_joint_cost_m);
+    // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
+    // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
+    if (MergeStillJoints(grown, options.min_joint_rotation_rad, &clustered)) continue;
+    if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
+  const int bone_count = static_cast<int>(clustered.size());
+  std::vector<char> keep(bone_count, 0);
+  if (grown.root >= 0) keep[grown.root] = 1;
+  for (const auto& j : grown.joints) keep[j.bone_b] = 1;
+  const std::vector<JointEstimate>& solved = grown.joints;
+  sum.sample_costs = grown.sample_costs;
+  for (int b : grown.unattached) {
+    std::string markers;
+    for (int m : clustered[b]) markers += " " + std::to_string(m);
+    double cheapest = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < bone_count; ++a)
+      if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
+    sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
+                           " markers (labelled" + markers +
+                           ") joins the skeleton nowhere: its cheapest joint costs " +
+                           std::to_string(cheapest * 1000) + " mm, more than " +
+                           std::to_string(options.max_joint_cost_m * 1000) + " mm");
+  }
+  if (solved.empty())
+    return FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
+                              std::to_string(options.max_joint_cost_m * 1000) + " mm)");
+  if (!grown.unattached.empty() && !options.allow_unattached_bones)
+    return FailedPrecondition(source + ": the skeleton's tree does not fit: " +
+                              std::to_string(grown.unattached.size()) + " of " +
+                              std::to_string(bone_count) + " bones join it nowhere (" +
+                              sum.warnings.back() + ")");
+  Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1.
-  std::vector<int> new_index(nb, -1);
+  std::vector<int> new_index(bone_count, -1);
   std::vector<std::vector<int>> markers_of_bone;
-  for (int b = 0; b < nb; ++b)
+  for (int b = 0; b < bone_count; ++b)
     if (keep[b]) {
       new_index[b] = static_cast<int>(markers_of_bone.size());
-      markers_of_bone.push_back(clusters->markers_of_bone[b]);
+      markers_of_bone.push_back(clustered[b]);
     } else {
-      for (int m : clusters->markers_of_bone[b]) sum.unused_markers.push_back(m);
+      for (int m : clustered[b]) sum.unused_markers.push_back(m);
     }
   const int k = static_cast<int>(markers_of_bone.size());
 
@@ -244,7 +344,7 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   Result<model::Skeleton> skeleton =
       BuildSkeleton(seq, markers_of_bone, bt, joint_world, parameters, &sum.parameters,
                     &out.model_marker_of);
-  if (!skeleton.ok()) return skeleton.status().WithContext(clouds.source);
+  if (!skeleton.ok()) return skeleton.status().WithContext(source);
   out.skeleton = std::move(skeleton.value());
 
   out.bone_of_marker.assign(seq.marker_count(), -1);
@@ -268,8 +368,7 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +
               5.0 * sum.unused_markers.size();
   // Collect the warnings of every step.
-  for (const auto* w : {&sum.labelling.warnings, &sum.clustering.warnings,
-                        &sum.parameters.warnings})
+  for (const auto* w : {&sum.clustering.warnings, &sum.parameters.warnings})
     sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
   if (!sum.unused_markers.empty())
     sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +

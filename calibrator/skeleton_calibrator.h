@@ -36,6 +36,12 @@ struct SkeletonCalibrationOptions {
   // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
   // left out (a ghost track, a loose marker), metres RMS.
   double max_joint_cost_m = 0.025;
+  // A joint between two bones with frames that turns less than this (RMS, radians) is no joint:
+  // soft tissue split one bone in two, and they are merged.
+  double min_joint_rotation_rad = 0.08;
+  // Whether a skeleton may leave out bones that join it nowhere (their markers then unused, and
+  // warned about); false: that is an error, the tree does not fit the data.
+  bool allow_unattached_bones = false;
   // Fewer frames than this is an error, seconds of motion.
   double min_duration_s = 2.0;
   // Largest marker displacement below which the sequence has no motion, metres.
@@ -88,6 +94,15 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               const SkeletonCalibrationOptions& options,
                                               CalibrationProgress progress = nullptr,
                                               void* progress_context = nullptr);
+
+// Steps 2-5 from marker trajectories that already have one identity each over the sequence (the
+// output of LabelMarkers, or trusted labels): clustering, structure and joints, parameters,
+// naming. `source` names the input in messages.
+Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
+                                                  const std::string& source,
+                                                  const SkeletonCalibrationOptions& options,
+                                                  CalibrationProgress progress = nullptr,
+                                                  void* progress_context = nullptr);
 
 // Calibrates every sequence; `chosen` receives the index of the best (or `choose` when >= 0).
 // Failed sequences keep their Status; the call fails only when every sequence failed.

@@ -2,10 +2,16 @@
 // (synthetic_gym.h), points shuffled every frame, with noise, dropouts and ghosts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <fstream>
+#include <random>
+#include <iostream>
 #include <map>
 #include <set>
 
+#include "calibrator/c3d_input.h"
 #include "calibrator/skeleton_calibrator.h"
+#include "tests/util/test_paths.h"
 #include "tests/unit/calibrator/synthetic_gym.h"
 
 namespace mocap::calibrator {
@@ -98,6 +104,8 @@ struct Accuracy {
   double worst_length_error = 0;
   int wrong_bone_markers = 0;
   bool same_tree = false;
+  // Per joint: name and RMS error in millimetres.
+  std::string per_joint;
 };
 
 Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
@@ -122,11 +130,16 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
   for (const auto& j : c.joints) {
     const int tb = gym.truth.FindBone(j.bone);
     if (tb < 0) continue;
+    double jsq = 0;
+    long long jn = 0;
     for (size_t f = 0; f < j.world.size(); ++f)
       if (IsPresent(j.world[f])) {
-        sq += (j.world[f] - gym.joints[tb][f]).squaredNorm();
-        ++n;
+        jsq += (j.world[f] - gym.joints[tb][f]).squaredNorm();
+        ++jn;
       }
+    sq += jsq;
+    n += jn;
+    a.per_joint += " " + j.bone + " " + std::to_string(std::sqrt(jsq / std::max(1LL, jn)) * 1000);
     // Joint-to-joint length against the truth rest offset, where the parent is not the root.
     const int tp = gym.truth.bone(tb).parent;
     if (tp >= 0 && gym.truth.bone(tp).parent >= 0) {
@@ -161,7 +174,7 @@ TEST_P(CalibratorPipeline, RecoversTruthSkeleton) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   const Accuracy a = Measure(gym, c.value());
   EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.joint_rms_m, 0.003) << "joint RMS (mm):" << a.per_joint;
   EXPECT_LT(a.worst_length_error, 0.01);
   EXPECT_EQ(a.wrong_bone_markers, 0);
   for (const auto& w : c->summary.warnings) ADD_FAILURE() << "unexpected warning: " << w;
@@ -185,13 +198,13 @@ GymOptions Case(uint64_t seed, double scale, int per_bone, double ghosts, bool a
 // that carries DISABLED_ states a requirement the calibrator does not meet yet.
 INSTANTIATE_TEST_SUITE_P(
     Bodies, CalibratorPipeline,
-    ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)}),
+    ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)},
+                      PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
 
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_Bodies, CalibratorPipeline,
     ::testing::Values(
-        PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)},
         PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
         PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)},
         PipelineCase{"WorldYUpFacingAway",
@@ -199,6 +212,135 @@ INSTANTIATE_TEST_SUITE_P(
                           Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())) *
                               Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ())))}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
+
+// The studio's gym motion (services/sim): the real 41-marker set and partial sets, bones with
+// one or two markers, soft-tissue wobble, 20 % occlusion.
+struct StudioCase {
+  const char* name;
+  uint64_t seed;
+  const char* marker_set;
+  double ghost_rate;
+};
+
+sim::ScenarioOptions StudioOptions(const StudioCase& c) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = c.seed;
+  o.marker_set = c.marker_set;
+  o.marker_noise_m = 0.0005;
+  o.wobble_m = 0.002;
+  o.occlusion = 0.2;
+  o.ghost_rate = c.ghost_rate;
+  return o;
+}
+
+std::string TreeText(const model::Skeleton& s) {
+  std::string t;
+  for (const auto& b : s.bones()) {
+    t += b.name + "(" + std::to_string(std::count_if(s.markers().begin(), s.markers().end(),
+                                                      [&](const model::MarkerDef& m) {
+                                                        return s.bone(m.bone).name == b.name;
+                                                      })) +
+         ")<-" + (b.parent >= 0 ? s.bone(b.parent).name : std::string("-")) + " ";
+  }
+  return t;
+}
+
+// Trajectories with the truth's identities (gaps where the studio occluded a marker): steps 2-5
+// on their own, whatever the labelling does.
+LabelledSequence TruthTrajectories(const GymSequence& gym) {
+  LabelledSequence s;
+  s.rate_hz = gym.clouds.rate_hz;
+  s.frame_count = gym.clouds.frame_count();
+  s.positions.assign(gym.truth.marker_count(),
+                     std::vector<Eigen::Vector3d>(s.frame_count, MissingPoint()));
+  for (int f = 0; f < s.frame_count; ++f)
+    for (size_t i = 0; i < gym.labels[f].size(); ++i)
+      if (gym.labels[f][i] >= 0) s.positions[gym.labels[f][i]][f] = gym.clouds.frames[f][i];
+  return s;
+}
+
+void Print(const GymSequence& gym, const SkeletonCalibration& c, const Accuracy& a) {
+  std::cout << "truth: " << TreeText(gym.truth) << "\nfound: " << TreeText(c.skeleton)
+            << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
+            << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
+            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n";
+  for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
+}
+
+class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {
+ protected:
+  // Steps 2-5 on the truth's trajectories.
+  void CalibrateFromTrajectories() {
+    Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+    ASSERT_TRUE(gym.ok()) << gym.status().message();
+    gym_ = std::move(gym.value());
+    Result<SkeletonCalibration> c =
+        CalibrateTrajectories(TruthTrajectories(gym_), gym_.clouds.source, {});
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    calibration_ = std::move(c.value());
+    accuracy_ = Measure(gym_, calibration_);
+    Print(gym_, calibration_, accuracy_);
+  }
+  GymSequence gym_;
+  SkeletonCalibration calibration_;
+  Accuracy accuracy_;
+};
+
+// The structure (tree, names, root) and the marker-to-bone assignment, with one- and two-marker
+// bones (thigh LTHI+LKNE, shin LSHN+LANK, upper arm LUPA+LELB, hand LFIN), wobble, occlusion.
+TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_TRUE(accuracy_.same_tree);
+  EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
+}
+
+// Not met: joint centres 9.0-30.5 mm RMS over all joints (Full41Seed1 11.3, Seed2 10.8, Seed3
+// 9.0, NoLeftArmSeed5 30.5, NoRightLegSeed6 9.2) and worst bone length 1.9-3.1 % instead of 3 mm
+// and 1 %. Per joint: neck, shoulders, wrists 2-7 mm and hips 3-16 mm; knees 8-23 mm (one
+// left knee 99 mm), elbows 8-12 mm and ankles 7-37 mm: the joints between bones of two markers,
+// whose frames (two markers plus the parent's joint centre) the 2 mm skin wobble shakes, and the
+// hinges whose centre along the axis is set from the limb line. Without wobble Full41Seed1 gives
+// 3.9 mm and 0.2 %.
+TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_LT(accuracy_.joint_rms_m, 0.003);
+  EXPECT_LT(accuracy_.worst_length_error, 0.01);
+}
+
+// Not met: the whole pipeline from shuffled clouds. The labelling (marker_labelling.h) leaves
+// the studio's occlusions as separate tracks (67 tracks for 41 markers on Full41Seed1, purity
+// 0.98), and the calibration then stops with "the skeleton's tree does not fit" (4 of 23 bones
+// join it nowhere) instead of writing a wrong skeleton.
+TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  Print(gym.value(), c.value(), a);
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(a.worst_length_error, 0.01);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Gym, CalibratorStudio,
+    ::testing::Values(StudioCase{"Full41Seed1", 1, "full41", 0},
+                      StudioCase{"Full41Seed2", 2, "full41", 0},
+                      StudioCase{"Full41Seed3", 3, "full41", 0},
+                      StudioCase{"NoLeftArmSeed5", 5, "no-left-arm", 0},
+                      StudioCase{"NoRightLegSeed6", 6, "no-right-leg", 0}),
+    [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
+
+// Not met: the upper body gets the right tree shape and arms (shoulder, elbow, wrist joints
+// 2.6-14 mm) but the trunk misnamed: 8 markers on the wrong bone and the Chest and Head joints
+// ~300 mm from the truth (joint RMS 170 mm overall).
+INSTANTIATE_TEST_SUITE_P(
+    DISABLED_UpperBody, CalibratorStudio,
+    ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
+    [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
 // Fails today; see the note above the pipeline cases.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
@@ -209,6 +351,106 @@ TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   EXPECT_TRUE(a.same_tree);
   EXPECT_LT(a.joint_rms_m, 0.005);
   EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+// Joint-to-joint length of a named bone: the distance from its joint to its (first) child's.
+double BoneLength(const model::Skeleton& s, const std::string& name) {
+  for (const auto& b : s.bones())
+    if (b.parent >= 0 && s.bone(b.parent).name == name) return b.rest_offset.norm();
+  return 0;
+}
+
+// Not met: on CMU 01_01 the clustering finds 22 bones instead of the 15 the 41-marker set
+// carries (real soft tissue makes markers on one bone look less rigid than the sim's), so the
+// tree does not match the humanoid template and no bone is named LeftUpperLeg etc.; measured with
+// `mocap-calibrator skeleton 01_01.c3d -o s.skeleton.json` (16 bones at noise_ratio 2.2, 14 at
+// 3.0, but then the sim's hands fuse with the forearms).
+TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  // 01.asf (PROVENANCE.md: metres = length / 0.45 * 0.0254).
+  const std::map<std::string, double> reference = {
+      {"LeftUpperLeg", 7.1578}, {"LeftLowerLeg", 7.49137}, {"RightUpperLeg", 7.43386},
+      {"RightLowerLeg", 7.50908}, {"LeftUpperArm", 4.983}, {"LeftLowerArm", 3.48356},
+      {"RightUpperArm", 5.2419}, {"RightLowerArm", 3.44417}};
+  for (const auto& [bone, asf] : reference) {
+    const double expected = asf / 0.45 * 0.0254;
+    const double mine = BoneLength(c->skeleton, bone);
+    EXPECT_NEAR(mine, expected, 0.05 * expected) << bone;
+  }
+}
+
+// Whatever the calibration makes of a real recording, it is never a silent bad skeleton: it
+// either fails naming the file, or every shortcoming is in the warnings.
+TEST(CalibratorReal, Cmu8512IsCalibratedOrRefusedLoudly) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  if (!c.ok()) {
+    EXPECT_NE(c.status().message().find("85_12.c3d"), std::string::npos) << c.status().message();
+    EXPECT_NE(c.status().message().find("does not fit"), std::string::npos)
+        << c.status().message();
+    return;
+  }
+  if (!c->summary.naming.matched) {
+    EXPECT_FALSE(c->summary.warnings.empty());
+  }
+  EXPECT_TRUE(c->summary.unused_markers.empty() || !c->summary.warnings.empty());
+}
+
+// Not met: 85_12 gives 23 bones for 41 markers and "the skeleton's tree does not fit: 4 of 23
+// bones join it nowhere" (the tracker needs a 41-marker skeleton with a sane tree from it).
+TEST(CalibratorReal, DISABLED_Cmu8512GivesA41MarkerHumanoid) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+  EXPECT_TRUE(c->summary.naming.matched);
+  EXPECT_GE(c->skeleton.FindBone("Hips"), 0);
+}
+
+TEST(CalibratorBadInput, CorruptFileIsAnErrorNamingIt) {
+  const auto dir = mocap::testing::ScratchDir();
+  const auto path = dir / "corrupt.c3d";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "this is not a C3D file, just some bytes that end far too early";
+  }
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  ASSERT_FALSE(clouds.ok());
+  EXPECT_NE(clouds.status().message().find("corrupt.c3d"), std::string::npos)
+      << clouds.status().message();
+}
+
+// A marker that belongs to no bone (a loose marker wandering about the volume) is a bone no
+// joint fits: that is an error, not a skeleton written with a warning; allowed on request, and
+// then the marker is reported unused.
+TEST(CalibratorBadInput, TreeThatDoesNotFitIsAnError) {
+  GymSequence gym = MakeGymSequence({});
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> step(0, 0.01);
+  Eigen::Vector3d loose(1.5, 0.5, 1.0);
+  for (auto& frame : gym.clouds.frames) {
+    loose += Eigen::Vector3d(step(rng), step(rng), step(rng));
+    frame.push_back(loose);
+  }
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("does not fit"), std::string::npos) << c.status().message();
+  SkeletonCalibrationOptions lenient;
+  lenient.allow_unattached_bones = true;
+  Result<SkeletonCalibration> partial = CalibrateSkeleton(gym.clouds, lenient);
+  ASSERT_TRUE(partial.ok()) << partial.status().message();
+  EXPECT_GE(partial->summary.unused_markers.size(), 1u);
+  bool warned = false;
+  for (const auto& w : partial->summary.warnings) warned |= w.find("nowhere") != std::string::npos;
+  EXPECT_TRUE(warned);
 }
 
 TEST(CalibratorBadInput, TooFewFramesIsAnError) {

@@ -1,5 +1,6 @@
 # The service runtime: the bus (typed publisher/subscriber over ZeroMQ), the control socket, the
-# service lifecycle (flags, config file, signals, heartbeat), logging and clocks.
+# service lifecycle (flags, config file, signals, heartbeat), logging, clocks, and the real-time
+# loop of live sources (frame pacer, live playback).
 find_package(yaml-cpp REQUIRED)
 
 add_library(mocap_runtime STATIC
@@ -9,6 +10,8 @@ add_library(mocap_runtime STATIC
   context.cc
   control.cc
   endpoint.cc
+  frame_pacer.cc
+  live_playback.cc
   log.cc
   service.cc
   topic_types.cc)

@@ -72,6 +72,8 @@ struct PublishSocket::Impl {
   std::deque<TopicSlot> slots;  // deque: slot references stay valid as topics are added
   std::string buffer;           // serialisation buffer, grows to the largest message and stays
   uint64_t subscriptions = 0;
+  // Every prefix subscribed so far, with the number of subscriptions to it.
+  std::vector<std::pair<std::string, uint64_t>> prefixes;
   int64_t interval_start_ns = MonotonicNs();
 
   Impl(const Options& o) : options(o), socket(ProcessContext(), zmq::socket_type::xpub) {}
@@ -97,12 +99,24 @@ struct PublishSocket::Impl {
     return true;
   }
 
+  void CountPrefix(std::string_view prefix) {
+    for (auto& [known, count] : prefixes)
+      if (known == prefix) {
+        ++count;
+        return;
+      }
+    prefixes.emplace_back(std::string(prefix), 1);
+  }
+
   void DrainSubscriptions() {
     zmq_msg_t msg;
     zmq_msg_init(&msg);
     while (zmq_msg_recv(&msg, socket.handle(), ZMQ_DONTWAIT) >= 0) {
       const auto* data = static_cast<const uint8_t*>(zmq_msg_data(&msg));
-      if (zmq_msg_size(&msg) > 0 && data[0] == 1) ++subscriptions;
+      if (zmq_msg_size(&msg) > 0 && data[0] == 1) {
+        ++subscriptions;
+        CountPrefix(std::string_view(reinterpret_cast<const char*>(data) + 1, zmq_msg_size(&msg) - 1));
+      }
     }
     zmq_msg_close(&msg);
   }
@@ -125,6 +139,10 @@ Result<std::unique_ptr<PublishSocket>> PublishSocket::Bind(const Options& option
   zmq_setsockopt(s, ZMQ_SNDHWM, &hwm, sizeof hwm);
   zmq_setsockopt(s, ZMQ_XPUB_NODROP, &nodrop, sizeof nodrop);
   zmq_setsockopt(s, ZMQ_LINGER, &linger, sizeof linger);
+  // Pass on every subscription, not only the first one to a prefix: a producer waiting for its
+  // consumers (see subscriptions_to) must see the second subscriber of `markers` arrive too.
+  const int verbose = 1;
+  zmq_setsockopt(s, ZMQ_XPUB_VERBOSE, &verbose, sizeof verbose);
   for (const std::string& e : options.endpoints) {
     if (zmq_bind(s, e.c_str()) != 0)
       return Unavailable("cannot bind bus endpoint " + e + ": " + ZmqError());
@@ -194,6 +212,14 @@ bool PublishSocket::WaitForSubscriber(std::chrono::milliseconds timeout) {
 uint64_t PublishSocket::subscriptions_seen() {
   impl_->DrainSubscriptions();
   return impl_->subscriptions;
+}
+
+uint64_t PublishSocket::subscriptions_to(std::string_view topic) {
+  impl_->DrainSubscriptions();
+  uint64_t count = 0;
+  for (const auto& [prefix, n] : impl_->prefixes)
+    if (StartsWith(topic, prefix)) count += n;
+  return count;
 }
 
 std::vector<TopicReport> PublishSocket::Report(bool start_new_interval) {
@@ -446,6 +472,10 @@ Result<std::unique_ptr<Subscriber>> Subscriber::Connect(const Options& options) 
   const int linger = 0;
   zmq_setsockopt(s, ZMQ_RCVHWM, &hwm, sizeof hwm);
   zmq_setsockopt(s, ZMQ_LINGER, &linger, sizeof linger);
+  // Pass on every subscription, not only the first one to a prefix: a producer waiting for its
+  // consumers (see subscriptions_to) must see the second subscriber of `markers` arrive too.
+  const int verbose = 1;
+  zmq_setsockopt(s, ZMQ_XPUB_VERBOSE, &verbose, sizeof verbose);
   // The socket monitor is what tells an unreachable endpoint from a silent one: ZeroMQ connects
   // in the background and never fails a connect call for a missing peer.
   static std::atomic<uint64_t> counter{0};

@@ -140,8 +140,13 @@ class PublishSocket {
   // the timeout passes. The way around ZeroMQ's slow joiner: messages sent before a subscriber
   // has subscribed are not delivered to it.
   bool WaitForSubscriber(std::chrono::milliseconds timeout);
-  // Subscriptions received so far (each distinct prefix of each connection counts once).
+  // Subscriptions received so far (each prefix a connection subscribes to counts, also when
+  // another connection subscribed to it before).
   uint64_t subscriptions_seen();
+  // Subscriptions received so far that select `topic` (their prefix is a prefix of it): with
+  // one subscription per topic and subscriber, the subscribers `topic` reaches. Subscriptions
+  // are counted as they come, never uncounted when a subscriber leaves.
+  uint64_t subscriptions_to(std::string_view topic);
 
   // Counters of every topic; when `start_new_interval`, rates restart from now.
   std::vector<TopicReport> Report(bool start_new_interval);

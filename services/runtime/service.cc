@@ -507,6 +507,21 @@ bool Service::Poll(std::chrono::nanoseconds max_wait) {
   return !m.stop;
 }
 
+Service::SubscriberWait Service::WaitForSubscribers(std::string_view topic, int count,
+                                                    std::chrono::nanoseconds timeout) {
+  Impl& m = *impl_;
+  if (m.publisher == nullptr) return SubscriberWait::kStopped;
+  const int64_t deadline = MonotonicNs() + std::max<int64_t>(0, timeout.count());
+  for (;;) {
+    if (m.publisher->subscriptions_to(topic) >= static_cast<uint64_t>(std::max(0, count)))
+      return SubscriberWait::kSubscribed;
+    const int64_t left = deadline - MonotonicNs();
+    if (left <= 0) return SubscriberWait::kTimedOut;
+    // A subscription wakes the poll at once (the publisher's socket is among its items).
+    if (!Poll(std::chrono::nanoseconds(left))) return SubscriberWait::kStopped;
+  }
+}
+
 int Service::Run() {
   Impl& m = *impl_;
   if (m.publisher == nullptr) {

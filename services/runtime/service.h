@@ -136,6 +136,15 @@ class Service {
   // the heartbeat as p50/p99/max over the interval. Allocation-free after the first use.
   void RecordLatency(std::string_view stage, int64_t latency_ns);
 
+  // How a wait for subscribers ended.
+  enum class SubscriberWait { kSubscribed, kTimedOut, kStopped };
+  // Waits until `count` subscriptions selecting `topic` have reached the bus publisher (see
+  // PublishSocket::subscriptions_to), or `timeout` passes, or the service is stopped; the loop
+  // turns meanwhile (control requests, signals, heartbeat). The way around ZeroMQ's slow joiner
+  // for a producer whose first frames matter: what is sent before a subscription arrives is
+  // lost to that subscriber.
+  SubscriberWait WaitForSubscribers(std::string_view topic, int count, std::chrono::nanoseconds timeout);
+
   // Loops until SIGINT, SIGTERM, a shutdown command or RequestStop; returns the exit code.
   int Run();
   // One turn of the loop: waits up to `max_wait` for messages, control requests, timers and the

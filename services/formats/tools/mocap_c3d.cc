@@ -13,7 +13,9 @@
 // frame of the file on `markers` as a mocap.v1.MarkerFrame, in real time at the file's rate times
 // --rate: the valid points only, in metres, labels dropped, shuffled anew in every frame (see
 // c3d_marker_frames.h). Frame numbers are the 0-based frame index (they keep counting with
-// --loop); capture time is the wall time of publication.
+// --loop); capture time is the wall time of publication. The loop (wait for a subscriber to
+// `markers`, pacing, hold) is the runtime's live playback (live_playback.h), shared with
+// `mocap-sim --live`.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <cstring>
@@ -23,6 +25,7 @@
 #include "services/formats/c3d.h"
 #include "services/formats/tools/c3d_marker_frames.h"
 #include "services/runtime/clock.h"
+#include "services/runtime/live_playback.h"
 #include "services/runtime/service.h"
 
 namespace {
@@ -89,18 +92,6 @@ struct PlayFlags {
   double hold_s = 0.5;
 };
 
-// Waits for a subscription while still answering control requests and signals. False when the
-// service was stopped meanwhile.
-bool WaitForSubscriber(mocap::runtime::Service& service, double seconds) {
-  const int64_t deadline = mocap::runtime::MonotonicNs() + static_cast<int64_t>(seconds * 1e9);
-  while (mocap::runtime::MonotonicNs() < deadline) {
-    if (service.bus().WaitForSubscriber(std::chrono::milliseconds(50))) return true;
-    if (!service.Poll(std::chrono::nanoseconds(0))) return false;
-  }
-  std::fprintf(stderr, "mocap-c3d play: no subscriber after %g s, playing anyway\n", seconds);
-  return true;
-}
-
 int Play(int argc, char** argv) {
   mocap::runtime::Service::Options service_options;
   service_options.name = "c3d-play";
@@ -138,40 +129,26 @@ int Play(int argc, char** argv) {
               f.path.c_str(), file->frame_count, file->point_rate_hz, file->point_count, f.rate,
               service.bus_endpoints().empty() ? "?" : service.bus_endpoints().front().c_str());
   std::fflush(stdout);
-  if (f.wait_subscriber_s > 0 && !WaitForSubscriber(service, f.wait_subscriber_s)) return 0;
-
-  const int64_t period_ns = static_cast<int64_t>(1e9 / (file->point_rate_hz * f.rate));
-  int64_t published = 0, late = 0;
-  service.OnStatus([&](mocap::v1::ServiceStatus* status) {
-    status->set_message("frame " + std::to_string(published) + " of " +
-                        std::to_string(file->frame_count) + ", late " + std::to_string(late));
-  });
+  mocap::runtime::LivePlayback::Options playback;
+  playback.frame_count = file->frame_count;
+  playback.loop = f.loop;
+  playback.pacing.rate_hz = file->point_rate_hz;
+  playback.pacing.speed = f.rate;
+  playback.topic = "markers";
+  playback.wait_subscriber_s = f.wait_subscriber_s;
+  playback.hold_s = f.hold_s;
+  playback.program = "mocap-c3d play";
   mocap::v1::MarkerFrame message;
-  const int64_t start = mocap::runtime::MonotonicNs();
-  bool stopped = false;
-  for (;;) {
-    const int frame = static_cast<int>(published % file->frame_count);
-    if (published > 0 && frame == 0 && !f.loop) break;
-    const int64_t due = start + published * period_ns;
-    const int64_t now = mocap::runtime::MonotonicNs();
-    if (now < due) {
-      if (!service.Poll(std::chrono::nanoseconds(due - now))) { stopped = true; break; }
-      continue;
-    }
-    if (now - due > period_ns) ++late;
-    if (service.producing()) {
-      frames.Fill(frame, published, mocap::runtime::WallTimeNs(), &message);
-      markers.Publish(message);
-    }
-    ++published;
-    if (!service.Poll(std::chrono::nanoseconds(0))) { stopped = true; break; }
-  }
-  // The bus closes without lingering: give the last frames time to leave.
-  const int64_t hold_until = mocap::runtime::MonotonicNs() + static_cast<int64_t>(f.hold_s * 1e9);
-  while (!stopped && mocap::runtime::MonotonicNs() < hold_until)
-    if (!service.Poll(std::chrono::milliseconds(20))) break;
-  std::printf("mocap-c3d play: published %lld frames (%lld late)\n", static_cast<long long>(published),
-              static_cast<long long>(late));
+  mocap::Result<mocap::runtime::LivePlayback::Summary> run = mocap::runtime::PlayLive(
+      service, playback, [&](int64_t frame, int64_t frame_number) {
+        frames.Fill(static_cast<int>(frame), frame_number, mocap::runtime::WallTimeNs(), &message);
+        markers.Publish(message);
+      });
+  if (!run.ok()) return Fail(run.status().message());
+  // A stop while waiting for the first subscriber ends quietly, as before any frame.
+  if (run->subscriber_wait == mocap::runtime::Service::SubscriberWait::kStopped) return 0;
+  std::printf("mocap-c3d play: published %lld frames (%lld late)\n",
+              static_cast<long long>(run->published), static_cast<long long>(run->pacing.late));
   return 0;
 }
 

@@ -3,21 +3,25 @@
 //   mocap-sim list
 //   mocap-sim SCENARIO --seed N --out DIR [--cameras N] [--blob-noise-px S] [--ghost-rate R]
 //             [--occlusion R] [--actors K] [--seconds T] [--rate HZ] [--marker-set SET] ...
-//   mocap-sim SCENARIO --live [--rate HZ] [--speed X] [--loop] [--truth] [bus flags]
+//   mocap-sim SCENARIO --live [--rate HZ] [--speed X] [--loop] [--truth]
+//             [--wait-subscriber S [--subscribers N]] [--hold S] [bus flags]
 //
 // With --out it writes the scenario's files (see scenario_writer.h); with --live it publishes
 // the observed cloud on `markers` in real time (and the truth on `truth.markers` with --truth),
 // frame after frame, through the runtime's Service (heartbeat on `status.sim`, control socket,
-// --bus-pub to move off the default endpoint tcp://127.0.0.1:6300).
+// --bus-pub to move off the default endpoint tcp://127.0.0.1:6300) and its live playback loop
+// (live_playback.h): with --wait-subscriber S it waits up to S seconds for N subscribers to
+// `markers` before frame 0, so that consumers started with it miss nothing; after the last
+// frame it keeps the bus open for --hold seconds so that the last frames leave.
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <iostream>
-#include <thread>
 
 #include "services/runtime/clock.h"
+#include "services/runtime/live_playback.h"
 #include "services/runtime/service.h"
 #include "services/sim/blobs.h"
 #include "services/sim/ir_image.h"
@@ -43,6 +47,9 @@ struct Flags {
   double speed = 1.0;
   bool loop = false;
   bool truth = false;
+  double wait_subscriber_s = 0;
+  int subscribers = 1;
+  double hold_s = 0.5;
 };
 
 void AddScenarioFlags(CLI::App& app, Flags* f) {
@@ -164,8 +171,18 @@ int Live(int argc, char** argv) {
   service.cli().add_option("--speed", f.speed, "playback speed (1 = real time)")->capture_default_str();
   service.cli().add_flag("--loop", f.loop, "start over at the end (frame numbers keep counting)");
   service.cli().add_flag("--truth", f.truth, "also publish the labelled truth on `truth.markers`");
+  service.cli().add_option("--wait-subscriber", f.wait_subscriber_s,
+                           "seconds to wait for a subscriber to `markers` before the first frame "
+                           "(0: start at once)")->capture_default_str();
+  service.cli().add_option("--subscribers", f.subscribers,
+                           "with --wait-subscriber: subscribers to `markers` to wait for")
+      ->capture_default_str();
+  service.cli().add_option("--hold", f.hold_s, "seconds to keep the bus open after the last frame")
+      ->capture_default_str();
   if (std::optional<int> exit = service.Init(argc, argv)) return *exit;
   if (!(f.speed > 0 && f.speed <= 100)) return Fail("--speed " + std::to_string(f.speed) + " out of range (0..100]");
+  if (!(f.wait_subscriber_s >= 0 && f.hold_s >= 0)) return Fail("--wait-subscriber and --hold must be >= 0");
+  if (f.subscribers < 1) return Fail("--subscribers " + std::to_string(f.subscribers) + " must be >= 1");
   mocap::Result<mocap::sim::Scenario> built = Build(f);
   if (!built.ok()) return Fail(built.status().message());
   const mocap::sim::Scenario& scenario = built.value();
@@ -178,38 +195,32 @@ int Live(int argc, char** argv) {
               service.bus_endpoints().empty() ? "?" : service.bus_endpoints().front().c_str());
   std::fflush(stdout);
 
-  const int64_t period_ns = static_cast<int64_t>(1e9 / (scenario.rate_hz * f.speed));
-  const int64_t start = mocap::runtime::MonotonicNs();
-  int64_t published = 0, late = 0;
+  mocap::runtime::LivePlayback::Options playback;
+  playback.frame_count = scenario.frame_count;
+  playback.loop = f.loop;
+  playback.pacing.rate_hz = scenario.rate_hz;
+  playback.pacing.speed = f.speed;
+  playback.topic = "markers";
+  playback.wait_subscriber_s = f.wait_subscriber_s;
+  playback.subscribers = f.subscribers;
+  playback.hold_s = f.hold_s;
+  playback.program = "mocap-sim";
   mocap::v1::MarkerFrame observed_frame, truth_frame;
-  service.OnStatus([&](mocap::v1::ServiceStatus* status) {
-    status->set_message("frame " + std::to_string(published) + " of " +
-                        std::to_string(scenario.frame_count) + ", late " + std::to_string(late));
-  });
-  for (;;) {
-    const int64_t due = start + published * period_ns;
-    const int64_t now = mocap::runtime::MonotonicNs();
-    if (now < due) {
-      if (!service.Poll(std::chrono::nanoseconds(due - now))) break;
-      continue;
-    }
-    if (now - due > period_ns) ++late;
-    const int frame = static_cast<int>(published % scenario.frame_count);
-    if (published > 0 && frame == 0 && !f.loop) break;
-    if (service.producing()) {
-      const int64_t capture = mocap::runtime::WallTimeNs();
-      mocap::sim::ObservedMarkerFrame(scenario, frame, published, capture, &observed_frame);
-      markers.Publish(observed_frame);
-      if (f.truth) {
-        mocap::sim::TruthMarkerFrame(scenario, frame, published, capture, &truth_frame);
-        truth.Publish(truth_frame);
-      }
-    }
-    ++published;
-    if (!service.Poll(std::chrono::nanoseconds(0))) break;
-  }
-  std::printf("mocap-sim: published %lld frames (%lld late)\n", static_cast<long long>(published),
-              static_cast<long long>(late));
+  mocap::Result<mocap::runtime::LivePlayback::Summary> run = mocap::runtime::PlayLive(
+      service, playback, [&](int64_t frame, int64_t frame_number) {
+        const int64_t capture = mocap::runtime::WallTimeNs();
+        mocap::sim::ObservedMarkerFrame(scenario, static_cast<int>(frame), frame_number, capture,
+                                        &observed_frame);
+        markers.Publish(observed_frame);
+        if (f.truth) {
+          mocap::sim::TruthMarkerFrame(scenario, static_cast<int>(frame), frame_number, capture,
+                                       &truth_frame);
+          truth.Publish(truth_frame);
+        }
+      });
+  if (!run.ok()) return Fail(run.status().message());
+  std::printf("mocap-sim: published %lld frames (%lld late)\n", static_cast<long long>(run->published),
+              static_cast<long long>(run->pacing.late));
   return 0;
 }
 

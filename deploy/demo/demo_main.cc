@@ -234,7 +234,8 @@ int RunDemo(const DemoOptions& o) {
             << " actor(s); mocap-sim " << o.motion << " --live publishes markers on " << sim_bus
             << " for " << o.seconds << " s" << std::endl;
   // The tracker must be listening before the studio starts its clock, or the first frames go
-  // to nobody.
+  // to nobody; so must this process: the studio waits for both subscriptions to `markers` (the
+  // tracker's and ours) before frame 0.
   if (!tracker.WaitForOutput("mocap-tracker: tracking", 60s)) {
     std::cerr << "mocap-demo: mocap-tracker exited:\n" << tracker.Stderr() << std::endl;
     return 1;
@@ -242,8 +243,8 @@ int RunDemo(const DemoOptions& o) {
   ChildProcess studio(BinDir() / "mocap-sim",
                       {o.motion, "--live", "--seed", std::to_string(o.seed), "--actors",
                        std::to_string(o.actors), "--seconds", sim_seconds.str(), "--ghost-rate",
-                       ghosts.str(), "--occlusion", occlusion.str(), "--bus-pub", sim_bus,
-                       "--control", Endpoint(o.port + 50)},
+                       ghosts.str(), "--occlusion", occlusion.str(), "--wait-subscriber", "30",
+                       "--subscribers", "2", "--bus-pub", sim_bus, "--control", Endpoint(o.port + 50)},
                       work / "logs");
 
   const auto start = std::chrono::steady_clock::now();

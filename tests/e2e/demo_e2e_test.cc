@@ -1,6 +1,6 @@
 // `mocap-demo --headless --seconds N --actors 2`: two actors calibrated from their gym motion on
 // the spot and tracked live on the bus. The run must end well and its last line must be
-// DESIGN.md's JSON summary with sane values: frames through every stage, no drops, latencies,
+// DESIGN.md's JSON summary with sane values: every frame through every stage, no drops, latencies,
 // scores in range. Accuracy thresholds are the tracker's and calibrator's tests, not this one.
 #include <gtest/gtest.h>
 
@@ -55,14 +55,12 @@ TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
     ASSERT_TRUE(j.contains(key)) << key << " missing from " << j.dump();
   const int64_t expected = j["frames"]["expected"];
   EXPECT_EQ(expected, 4 * 120);
-  // The studio starts its clock without waiting for subscribers (mocap-sim --live has no
-  // --wait-subscriber), so the first frames (up to ~0.1 s on a loaded machine) may reach nobody;
-  // a tenth of the run is allowed for that. Sequence gaps after the first frame are drops.
+  // The studio waits for both of its subscribers (the tracker and the demo) before frame 0 and
+  // holds its bus open after the last one, so every frame reaches the demo, and the tracker
+  // answers every frame with one pose per actor.
   const int64_t studio = j["frames"]["studio"], poses = j["frames"]["tracker"];
-  EXPECT_LE(studio, expected);
-  EXPECT_GE(studio, expected * 9 / 10);
-  EXPECT_LE(poses, 2 * expected);
-  EXPECT_GE(poses, 2 * expected * 9 / 10);
+  EXPECT_EQ(studio, expected);
+  EXPECT_EQ(poses, 2 * expected);
   EXPECT_EQ(j["drops"].get<int64_t>(), 0);
   EXPECT_EQ(j["actors"].get<int>(), 2);
   EXPECT_EQ(j["tracker_exit"].get<int>(), 0);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
+#include <memory>
+#include <vector>
 
 #include "mocap/v1/markers.pb.h"
 #include "services/runtime/bus.h"
@@ -57,6 +59,69 @@ TEST(SimLive, PublishesTheObservedCloudOnMarkersInRealTime) {
   EXPECT_EQ(truth.markers(0).label(), "truth/LFHD");
   sim.Signal(SIGINT);
   EXPECT_EQ(sim.Wait(std::chrono::seconds(10)), 0) << sim.Stderr();
+}
+
+// Subscribers that connect after the studio started its process still get frame 0 with
+// --wait-subscriber (ZeroMQ drops what is sent before a subscription arrives), both of them with
+// --subscribers 2, and every frame up to the last (the bus is held open after it).
+TEST(SimLive, WaitSubscriberDeliversEveryFrameFromZeroToLateSubscribers) {
+  const std::string endpoint = "ipc://" + (testing::ScratchDir() / "sim-wait.ipc").string();
+  testing::ChildProcess sim(testing::Binary("mocap-sim"),
+                            {"walk", "--live", "--seed", "3", "--seconds", "1", "--speed", "2",
+                             "--wait-subscriber", "60", "--subscribers", "2", "--bus-pub", endpoint,
+                             "--control", "none"});
+  // Bound and waiting: the publisher is up before either subscriber connects.
+  ASSERT_TRUE(sim.WaitForOutput("mocap-sim: publishing", std::chrono::seconds(60))) << sim.Stderr();
+  ScenarioOptions o;
+  o.name = "walk";
+  o.seed = 3;
+  o.seconds = 1;
+  const int frames = MakeScenario(o).value().frame_count;
+
+  std::vector<std::unique_ptr<runtime::Subscriber>> subs;
+  for (int i = 0; i < 2; ++i) {
+    runtime::Subscriber::Options options;
+    options.endpoints = {endpoint};
+    Result<std::unique_ptr<runtime::Subscriber>> sub = runtime::Subscriber::Connect(options);
+    ASSERT_TRUE(sub.ok()) << sub.status().message();
+    subs.push_back(std::move(sub.value()));
+  }
+  v1::MarkerFrame frame;
+  for (auto& sub : subs)
+    for (int k = 0; k < frames; ++k) {
+      const Status st = sub->Receive("markers", &frame, std::chrono::seconds(20));
+      ASSERT_TRUE(st.ok()) << "frame " << k << ": " << st.message() << "\n" << sim.Stderr();
+      ASSERT_EQ(frame.header().frame_number(), k);
+    }
+  EXPECT_EQ(subs[0]->drops(), 0u);
+  EXPECT_EQ(subs[1]->drops(), 0u);
+  EXPECT_EQ(sim.Wait(std::chrono::seconds(20)), 0) << sim.Stderr();
+  EXPECT_NE(sim.Stdout().find("published " + std::to_string(frames) + " frames"), std::string::npos)
+      << sim.Stdout();
+}
+
+TEST(SimLive, WaitSubscriberGivesUpAfterItsTimeAndPlaysAnyway) {
+  const std::string endpoint = "ipc://" + (testing::ScratchDir() / "sim-nobody.ipc").string();
+  testing::ChildProcess sim(testing::Binary("mocap-sim"),
+                            {"walk", "--live", "--seconds", "0.5", "--speed", "5",
+                             "--wait-subscriber", "0.2", "--hold", "0", "--bus-pub", endpoint,
+                             "--control", "none"});
+  EXPECT_EQ(sim.Wait(std::chrono::seconds(60)), 0) << sim.Stderr();
+  EXPECT_NE(sim.Stderr().find("0 of 1 subscriber(s) to `markers` after 0.2 s, playing anyway"),
+            std::string::npos) << sim.Stderr();
+  EXPECT_NE(sim.Stdout().find("published 60 frames"), std::string::npos) << sim.Stdout();
+}
+
+TEST(SimLive, BadWaitFlagsAreRefused) {
+  const std::string endpoint = "ipc://" + (testing::ScratchDir() / "sim-bad.ipc").string();
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{"--subscribers", "0"}, {"--wait-subscriber", "-1"}}) {
+    std::vector<std::string> args = {"walk", "--live", "--bus-pub", endpoint, "--control", "none"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    testing::ChildProcess sim(testing::Binary("mocap-sim"), args);
+    EXPECT_EQ(sim.Wait(std::chrono::seconds(20)), 2) << extra[0];
+    EXPECT_NE(sim.Stderr().find(extra[0]), std::string::npos) << sim.Stderr();
+  }
 }
 
 TEST(SimLive, BadScenarioExitsWithTheValidNames) {

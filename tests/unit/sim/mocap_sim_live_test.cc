@@ -78,21 +78,29 @@ TEST(SimLive, WaitSubscriberDeliversEveryFrameFromZeroToLateSubscribers) {
   o.seconds = 1;
   const int frames = MakeScenario(o).value().frame_count;
 
+  // Both subscribe at once (the studio waits for two); each keeps the frame numbers it gets.
   std::vector<std::unique_ptr<runtime::Subscriber>> subs;
+  std::vector<std::vector<int64_t>> received(2);
   for (int i = 0; i < 2; ++i) {
     runtime::Subscriber::Options options;
     options.endpoints = {endpoint};
     Result<std::unique_ptr<runtime::Subscriber>> sub = runtime::Subscriber::Connect(options);
     ASSERT_TRUE(sub.ok()) << sub.status().message();
+    sub.value()->On<v1::MarkerFrame>("markers", [&received, i](const v1::MarkerFrame& f, const runtime::Delivery&) {
+      received[i].push_back(f.header().frame_number());
+    });
     subs.push_back(std::move(sub.value()));
   }
-  v1::MarkerFrame frame;
-  for (auto& sub : subs)
-    for (int k = 0; k < frames; ++k) {
-      const Status st = sub->Receive("markers", &frame, std::chrono::seconds(20));
-      ASSERT_TRUE(st.ok()) << "frame " << k << ": " << st.message() << "\n" << sim.Stderr();
-      ASSERT_EQ(frame.header().frame_number(), k);
-    }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while ((received[0].size() < static_cast<size_t>(frames) || received[1].size() < static_cast<size_t>(frames)) &&
+         std::chrono::steady_clock::now() < deadline) {
+    subs[0]->Poll(std::chrono::milliseconds(20));
+    subs[1]->Poll(std::chrono::milliseconds(20));
+  }
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(received[i].size(), static_cast<size_t>(frames)) << "subscriber " << i << "\n" << sim.Stderr();
+    for (int k = 0; k < frames; ++k) ASSERT_EQ(received[i][k], k) << "subscriber " << i;
+  }
   EXPECT_EQ(subs[0]->drops(), 0u);
   EXPECT_EQ(subs[1]->drops(), 0u);
   EXPECT_EQ(sim.Wait(std::chrono::seconds(20)), 0) << sim.Stderr();

@@ -61,7 +61,26 @@ struct ActorState {
   std::vector<float> confidence;
   std::vector<int> ik_chain, ik_markers;
   std::vector<Eigen::Vector3d> ik_targets;
+  std::vector<uint8_t> posed;        // per bone, re-acquisition: its pose is known this frame
   bool dirty = false;
+};
+
+// Scratch of the per-bone re-acquisition (one bone at a time).
+inline constexpr int kMaxReachCandidates = 8;
+struct ReachScratch {
+  // Per unlabelled marker slot: its local marker index and candidate points.
+  std::array<int, kMaxBoneMarkers> slot_marker{};
+  std::array<std::array<int, kMaxReachCandidates>, kMaxBoneMarkers> candidates{};
+  std::array<std::array<float, kMaxReachCandidates>, kMaxBoneMarkers> candidate_cost{};
+  std::array<int, kMaxBoneMarkers> candidate_count{};
+  int slots = 0;
+  // Labelled markers of the bone (local index, point).
+  std::array<int, kMaxBoneMarkers> fixed_marker{}, fixed_point{};
+  int fixed = 0;
+  // Depth-first search state: the chosen point per slot (-1 none) and the best so far.
+  std::array<int, kMaxBoneMarkers> choice{}, best{};
+  double best_score = 0;
+  int nodes = 0;
 };
 
 struct SkeletonTracker::Impl {
@@ -71,6 +90,7 @@ struct SkeletonTracker::Impl {
   RigidCliqueSearch search;
   std::vector<LabelCandidate> label_candidates;
   std::vector<int> claim_actor, claim_bone;
+  ReachScratch reach;
   TrackerSummary summary;
 
   void Predict(ActorState& a);
@@ -85,6 +105,11 @@ struct SkeletonTracker::Impl {
   void FitSelected(ActorState& a);
   void LabelPass();
   void VerifyLabels(ActorState& a, int actor_index);
+  bool Reacquire(ActorState& a, int actor_index);
+  bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m);
+  void ReachSearchSlots(const ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
+                        int chosen);
+  double ReachScore(const ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen) const;
   void Finalize(ActorState& a, int actor_index);
   void Output(const ActorState& a, ActorFrame* out) const;
 };
@@ -445,6 +470,207 @@ void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
   (void)actor_index;
 }
 
+// --- 5b. per-bone re-acquisition ------------------------------------------------------------
+//
+// The clique search looks for a bone near its prediction; a limb that moved while it was
+// unseen (a whole-limb dropout, or the first frame with the arms down rather than in T-pose)
+// is not there. Top-down, a bone whose parent is posed by labelled markers has its joint
+// centre known, and each of its markers lies on a sphere about it (radius: the marker's
+// distance to the joint). Free points on those spheres whose mutual distances match the model
+// are the bone's markers, wherever the prediction puts them.
+
+double SkeletonTracker::Impl::ReachScore(const ActorState& a, int bone, const Eigen::Vector3d& joint,
+                                         int chosen) const {
+  const model::Skeleton& s = a.model.skeleton;
+  const model::BoneDef& def = s.bone(bone);
+  std::array<Eigen::Vector3d, kMaxBoneMarkers + 1> model_points, observed;
+  int n = 0;
+  double prediction = 0;
+  for (int k = 0; k < reach.fixed; ++k) {
+    model_points[n] = s.marker(def.markers[reach.fixed_marker[k]]).offset;
+    observed[n++] = cloud.point(reach.fixed_point[k]);
+  }
+  for (int k = 0; k < reach.slots; ++k) {
+    if (reach.choice[k] < 0) continue;
+    const int m = def.markers[reach.slot_marker[k]];
+    model_points[n] = s.marker(m).offset;
+    observed[n++] = cloud.point(reach.choice[k]);
+    prediction += (cloud.point(reach.choice[k]) - a.fitted_markers[m]).squaredNorm();
+  }
+  const int count = n;
+  // The joint centre takes part when the markers alone do not pose the bone.
+  double limit = options.max_alignment_rms_m;
+  if (count < 3) {
+    model_points[n] = Eigen::Vector3d::Zero();
+    observed[n++] = joint;
+    limit = std::max(limit, 0.5 * options.reach_shell_m);
+  }
+  double rms = 0;
+  if (n >= 2) {
+    const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), n);
+    rms = alignment.rms_m;
+    if (rms > limit) return -std::numeric_limits<double>::infinity();
+    if (count >= 3 && (alignment.transform.translation() - joint).norm() > options.joint_tolerance_m)
+      return -std::numeric_limits<double>::infinity();
+  }
+  if (count == 1 || chosen == 1) {
+    // One point pins nothing but a direction: it has to be near where the fit expects it.
+    if (prediction > options.reach_single_marker_m * options.reach_single_marker_m)
+      return -std::numeric_limits<double>::infinity();
+  }
+  const double e = rms / options.sigma_m;
+  return 3.0 * count - 0.5 * e * e - prediction / (0.1 * 0.1 * chosen);
+}
+
+void SkeletonTracker::Impl::ReachSearchSlots(const ActorState& a, int bone,
+                                             const Eigen::Vector3d& joint, int depth, int chosen) {
+  if (++reach.nodes > 4000) return;
+  if (depth == reach.slots) {
+    if (chosen == 0) return;
+    const double score = ReachScore(a, bone, joint, chosen);
+    if (score > reach.best_score) {
+      reach.best_score = score;
+      reach.best = reach.choice;
+    }
+    return;
+  }
+  const model::BoneDistanceTable& table = a.model.tables.bone(bone);
+  const double epsilon = options.epsilon_sigmas * options.sigma_m;
+  const int i = reach.slot_marker[depth];
+  for (int c = 0; c < reach.candidate_count[depth]; ++c) {
+    const int p = reach.candidates[depth][c];
+    bool fits = true;
+    for (int k = 0; k < depth && fits; ++k) {
+      const int q = reach.choice[k];
+      if (q < 0) continue;
+      fits = q != p && std::abs(cloud.Distance(p, q) - table.Distance(i, reach.slot_marker[k])) < epsilon;
+    }
+    if (!fits) continue;
+    reach.choice[depth] = p;
+    ReachSearchSlots(a, bone, joint, depth + 1, chosen + 1);
+  }
+  reach.choice[depth] = -1;
+  ReachSearchSlots(a, bone, joint, depth + 1, chosen);
+}
+
+bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, double shell_m) {
+  const model::Skeleton& s = a.model.skeleton;
+  const model::BoneDef& def = s.bone(bone);
+  const int n = std::min<int>(kMaxBoneMarkers, def.markers.size());
+  const Eigen::Vector3d joint = a.bones[bone].translation();
+  const model::BoneDistanceTable& table = a.model.tables.bone(bone);
+  const model::JointDistanceTable& across = a.model.tables.joint(bone);
+  const model::BoneDef& parent = s.bone(def.parent);
+  const double epsilon = options.epsilon_sigmas * options.sigma_m;
+  const float tolerance = static_cast<float>(options.range_tolerance_m);
+  reach.slots = reach.fixed = 0;
+  for (int i = 0; i < n; ++i) {
+    const int m = def.markers[i];
+    a.fitted_markers[m] = a.bones[bone] * s.marker(m).offset;
+    if (a.marker_point[m] >= 0) {
+      reach.fixed_marker[reach.fixed] = i;
+      reach.fixed_point[reach.fixed++] = a.marker_point[m];
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const int m = def.markers[i];
+    if (a.marker_point[m] >= 0) continue;
+    const double radius = s.marker(m).offset.norm();
+    int& count = reach.candidate_count[reach.slots];
+    count = 0;
+    for (int p = 0; p < cloud.size(); ++p) {
+      if (cloud.owner(p) >= 0) continue;
+      const Eigen::Vector3d& x = cloud.point(p);
+      if (std::abs((x - joint).norm() - radius) > shell_m) continue;
+      bool fits = true;
+      for (int k = 0; k < reach.fixed && fits; ++k)
+        fits = std::abs(cloud.Distance(p, reach.fixed_point[k]) -
+                        table.Distance(i, reach.fixed_marker[k])) < epsilon;
+      // Across the joint: against the parent's labelled markers (the d_min, d_max tables).
+      for (int j = 0; j < std::min<int>(kMaxBoneMarkers, parent.markers.size()) && fits; ++j) {
+        const int q = a.marker_point[parent.markers[j]];
+        if (q >= 0) fits = across.PairInRange(j, i, cloud.Distance(q, p), tolerance);
+      }
+      if (!fits) continue;
+      // Keep the kMaxReachCandidates nearest to where the fit puts the marker.
+      const float cost = static_cast<float>((x - a.fitted_markers[m]).squaredNorm());
+      int at = count < kMaxReachCandidates ? count++ : kMaxReachCandidates;
+      if (at == kMaxReachCandidates && cost >= reach.candidate_cost[reach.slots][at - 1]) continue;
+      if (at == kMaxReachCandidates) --at;
+      for (; at > 0 && reach.candidate_cost[reach.slots][at - 1] > cost; --at) {
+        reach.candidates[reach.slots][at] = reach.candidates[reach.slots][at - 1];
+        reach.candidate_cost[reach.slots][at] = reach.candidate_cost[reach.slots][at - 1];
+      }
+      reach.candidates[reach.slots][at] = p;
+      reach.candidate_cost[reach.slots][at] = cost;
+    }
+    if (count > 0) reach.slot_marker[reach.slots++] = i;
+  }
+  if (reach.slots == 0) return false;
+  reach.best_score = -std::numeric_limits<double>::infinity();
+  reach.nodes = 0;
+  reach.choice.fill(-1);
+  ReachSearchSlots(a, bone, joint, 0, 0);
+  if (!std::isfinite(reach.best_score)) return false;
+  // Label, then pose the bone from its markers (and the joint centre) so that its children's
+  // joint centres follow.
+  std::array<Eigen::Vector3d, kMaxBoneMarkers + 1> model_points, observed;
+  int count = 0;
+  for (int k = 0; k < reach.slots; ++k) {
+    const int p = reach.best[k];
+    if (p < 0) continue;
+    const int m = def.markers[reach.slot_marker[k]];
+    a.marker_point[m] = p;
+    cloud.Claim(p, actor_index, m);
+  }
+  model_points[count] = Eigen::Vector3d::Zero();
+  observed[count++] = joint;
+  for (int i = 0; i < n; ++i) {
+    const int p = a.marker_point[def.markers[i]];
+    if (p < 0) continue;
+    model_points[count] = s.marker(def.markers[i]).offset;
+    observed[count++] = cloud.point(p);
+  }
+  const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), count);
+  if (alignment.full_pose) {
+    SetWorldRotation(def, a.bones[def.parent], alignment.transform.linear(), a.predicted.data(),
+                     a.params.data());
+    model::ClampToLimits(s, a.params);
+    model::ForwardKinematics(s, a.params.data(), a.bones.data());
+  }
+  return true;
+}
+
+bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
+  const model::Skeleton& s = a.model.skeleton;
+  model::ForwardKinematics(s, a.params.data(), a.bones.data());
+  bool changed = false;
+  auto labelled = [&](int b) {
+    int k = 0;
+    for (int m : s.bone(b).markers) k += a.marker_point[m] >= 0;
+    return k;
+  };
+  // 0: unknown, 1: joint centre and direction known, 2: fully posed.
+  a.posed[0] = labelled(0) >= 3 ? 2 : labelled(0) >= 2 ? 1 : 0;
+  for (int b = 1; b < s.bone_count(); ++b) {
+    const model::BoneDef& def = s.bone(b);
+    const int up = a.posed[def.parent];
+    int have = labelled(b);
+    if (up > 0 && have < std::min<int>(kMaxBoneMarkers, def.markers.size())) {
+      if (ReachBone(a, actor_index, b, up == 2 ? options.reach_shell_m : 2 * options.reach_shell_m)) {
+        changed = true;
+        have = labelled(b);
+      }
+    }
+    const bool few_dof = def.joint == v1::JOINT_TYPE_HINGE || def.joint == v1::JOINT_TYPE_UNIVERSAL;
+    if (have >= 3 || (up == 2 && (have >= 2 || (have >= 1 && few_dof))))
+      a.posed[b] = 2;
+    else
+      a.posed[b] = up > 0 && have >= 1 ? 1 : 0;
+  }
+  return changed;
+}
+
 void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
   int labelled = 0;
@@ -556,6 +782,7 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     a.unseen_frames.assign(s.bone_count(), 0);
     a.bone_seen.assign(s.bone_count(), 0);
     a.chain_seen.assign(s.bone_count(), 0);
+    a.posed.assign(s.bone_count(), 0);
     a.graph.Prepare(a.model, std::max(options.max_hypotheses, options.max_hypotheses_initialising) * 2);
     a.fitter.Prepare(a.model);
     a.targets.resize(s.marker_count());
@@ -648,6 +875,17 @@ Status SkeletonTracker::Track(std::span<const Eigen::Vector3d> points, TrackedFr
   m.LabelPass();
   for (int i = 0; i < actors; ++i)
     if (m.actors[i].found) m.VerifyLabels(m.actors[i], i);
+  bool reacquired = false;
+  for (int i = 0; i < actors; ++i)
+    if (m.actors[i].found && m.Reacquire(m.actors[i], i)) {
+      m.actors[i].dirty = true;
+      reacquired = true;
+    }
+  if (reacquired) {
+    m.LabelPass();
+    for (int i = 0; i < actors; ++i)
+      if (m.actors[i].found && m.actors[i].dirty) m.VerifyLabels(m.actors[i], i);
+  }
   for (int i = 0; i < actors; ++i) m.Finalize(m.actors[i], i);
   for (int i = 0; i < actors; ++i) {
     m.Output(m.actors[i], &out->actors[i]);

@@ -27,6 +27,8 @@ Status TrackerOptions::Validate() const {
            Range("stale_prediction_m", stale_prediction_m, 1e-4, 1),
            Range("label_radius_m", label_radius_m, 1e-4, 0.5),
            Range("reject_radius_m", reject_radius_m, label_radius_m, 1),
+           Range("reach_shell_m", reach_shell_m, 1e-4, 0.5),
+           Range("reach_single_marker_m", reach_single_marker_m, 1e-4, 1),
            Range("smoothing_alpha", smoothing_alpha, 0.01, 0.99),
            Range("fit_iterations", fit_iterations, 1, 100),
            Range("prior_m_per_rad", prior_m_per_rad, 0, 1),

@@ -51,6 +51,12 @@ struct TrackerOptions {
   double label_radius_m = 0.015;
   // A label whose residual after the fit exceeds this is dropped, metres.
   double reject_radius_m = 0.025;
+  // Per-bone re-acquisition: a bone with unlabelled markers whose joint centre is known (its
+  // parent is posed by labelled markers) takes free points whose distance to that joint centre
+  // matches the model within reach_shell_m, metres, whatever the prediction says; a bone with a
+  // single marker takes one only within reach_single_marker_m of where the fit puts it.
+  double reach_shell_m = 0.03;
+  double reach_single_marker_m = 0.08;
   // Double exponential smoothing weight of a new measurement (LaViola 2003), in (0, 1).
   double smoothing_alpha = 0.7;
   // Gauss-Newton / Levenberg-Marquardt iterations of the posture fit.

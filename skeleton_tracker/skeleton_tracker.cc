@@ -45,8 +45,8 @@ struct ActorState {
   bool initialising = false;
   bool found = false;
   int lost_frames = 0;
-  std::vector<double> params, predicted, prior, prior_weight, last_good;
-  std::vector<Eigen::Isometry3d> predicted_bones, bones;
+  std::vector<double> params, predicted, prior, prior_weight, last_good, trial;
+  std::vector<Eigen::Isometry3d> predicted_bones, bones, trial_bones;
   std::vector<Eigen::Vector3d> predicted_markers, fitted_markers;
   std::vector<int> unseen_frames;    // per bone
   std::vector<uint8_t> bone_seen;    // per bone, this frame: own markers labelled
@@ -91,6 +91,8 @@ struct SkeletonTracker::Impl {
   std::vector<LabelCandidate> label_candidates;
   std::vector<int> claim_actor, claim_bone;
   ReachScratch reach;
+  std::vector<int> reach_pool;
+  std::vector<Hypothesis> reach_hypotheses;
   TrackerSummary summary;
 
   void Predict(ActorState& a);
@@ -107,9 +109,11 @@ struct SkeletonTracker::Impl {
   void VerifyLabels(ActorState& a, int actor_index);
   bool Reacquire(ActorState& a, int actor_index);
   bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m);
-  void ReachSearchSlots(const ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
+  bool ReachChain(ActorState& a, int actor_index, int bone);
+  void ReachSearchSlots(ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
                         int chosen);
-  double ReachScore(const ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen) const;
+  double ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen);
+  bool WithinLimits(ActorState& a, int bone, int marker, int point);
   void Finalize(ActorState& a, int actor_index);
   void Output(const ActorState& a, ActorFrame* out) const;
 };
@@ -479,8 +483,23 @@ void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
 // distance to the joint). Free points on those spheres whose mutual distances match the model
 // are the bone's markers, wherever the prediction puts them.
 
-double SkeletonTracker::Impl::ReachScore(const ActorState& a, int bone, const Eigen::Vector3d& joint,
-                                         int chosen) const {
+bool SkeletonTracker::Impl::WithinLimits(ActorState& a, int bone, int marker, int point) {
+  const model::Skeleton& s = a.model.skeleton;
+  const model::BoneDef& def = s.bone(bone);
+  const Eigen::Isometry3d& world = a.bones[bone];
+  const Eigen::Vector3d to = (cloud.point(point) - world.translation()).normalized();
+  const Eigen::Vector3d from = (world.linear() * s.marker(marker).offset).normalized();
+  const Eigen::Matrix3d turned = Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix() * world.linear();
+  std::copy(a.params.begin(), a.params.end(), a.trial.begin());
+  SetWorldRotation(def, a.bones[def.parent], turned, a.predicted.data(), a.trial.data());
+  model::ClampToLimits(s, a.trial);
+  model::ForwardKinematics(s, a.trial.data(), a.trial_bones.data());
+  return (a.trial_bones[bone] * s.marker(marker).offset - cloud.point(point)).norm() <=
+         options.reject_radius_m;
+}
+
+double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint,
+                                         int chosen) {
   const model::Skeleton& s = a.model.skeleton;
   const model::BoneDef& def = s.bone(bone);
   std::array<Eigen::Vector3d, kMaxBoneMarkers + 1> model_points, observed;
@@ -513,16 +532,24 @@ double SkeletonTracker::Impl::ReachScore(const ActorState& a, int bone, const Ei
     if (count >= 3 && (alignment.transform.translation() - joint).norm() > options.joint_tolerance_m)
       return -std::numeric_limits<double>::infinity();
   }
-  if (count == 1 || chosen == 1) {
-    // One point pins nothing but a direction: it has to be near where the fit expects it.
-    if (prediction > options.reach_single_marker_m * options.reach_single_marker_m)
-      return -std::numeric_limits<double>::infinity();
+  if (count == 1) {
+    // One point pins nothing but a direction: it has to be near where the fit expects it (the
+    // longer the bone went unseen, the less that says) and within the joint's limits.
+    const double near = std::min(options.max_gate_m, options.reach_single_marker_m +
+                                                         options.gate_growth_m * a.unseen_frames[bone]);
+    if (prediction > near * near) return -std::numeric_limits<double>::infinity();
+    for (int k = 0; k < reach.slots; ++k)
+      if (reach.choice[k] >= 0 && !WithinLimits(a, bone, def.markers[reach.slot_marker[k]], reach.choice[k]))
+        return -std::numeric_limits<double>::infinity();
+  } else if (chosen == 1 &&
+             prediction > options.reach_single_marker_m * options.reach_single_marker_m) {
+    return -std::numeric_limits<double>::infinity();
   }
   const double e = rms / options.sigma_m;
   return 3.0 * count - 0.5 * e * e - prediction / (0.1 * 0.1 * chosen);
 }
 
-void SkeletonTracker::Impl::ReachSearchSlots(const ActorState& a, int bone,
+void SkeletonTracker::Impl::ReachSearchSlots(ActorState& a, int bone,
                                              const Eigen::Vector3d& joint, int depth, int chosen) {
   if (++reach.nodes > 4000) return;
   if (depth == reach.slots) {
@@ -641,6 +668,68 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
   return true;
 }
 
+// A bone with a rigid clique whose parent is not posed (the upper arm unseen, the forearm seen)
+// is searched for without a prior among the free points the chain can reach from the nearest
+// posed ancestor; a clique found is taken when inverse kinematics of the chain reaches it.
+bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone) {
+  const model::Skeleton& s = a.model.skeleton;
+  const model::BoneDef& def = s.bone(bone);
+  const int n = std::min<int>(kMaxBoneMarkers, def.markers.size());
+  if (n < 3) return false;
+  for (int m : def.markers)
+    if (a.marker_point[m] >= 0) return false;
+  // The chain: from the first bone below the posed ancestor down to `bone`.
+  a.ik_chain.clear();
+  int first = bone;
+  double reach_m = 0;
+  for (int c = bone; c > 0 && !a.posed[s.bone(c).parent]; c = s.bone(c).parent) {
+    first = s.bone(c).parent;
+    reach_m += s.bone(c).rest_offset.norm();
+    a.ik_chain.push_back(first);
+  }
+  if (first <= 0 || !a.posed[s.bone(first).parent]) return false;
+  std::reverse(a.ik_chain.begin(), a.ik_chain.end());
+  a.ik_chain.push_back(bone);
+  double marker_radius = 0;
+  for (int i = 0; i < n; ++i)
+    marker_radius = std::max(marker_radius, s.marker(def.markers[i]).offset.norm());
+  const Eigen::Vector3d origin = a.bones[first].translation();
+  const double radius = reach_m + marker_radius + options.reach_shell_m;
+  reach_pool.clear();
+  for (int p = 0; p < cloud.size(); ++p)
+    if (cloud.owner(p) < 0 && (cloud.point(p) - origin).squaredNorm() <= radius * radius)
+      reach_pool.push_back(p);
+  reach_hypotheses.clear();
+  search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses, 3,
+                &reach_hypotheses);
+  std::sort(reach_hypotheses.begin(), reach_hypotheses.end(),
+            [](const Hypothesis& x, const Hypothesis& y) { return x.score > y.score; });
+  for (const Hypothesis& h : reach_hypotheses) {
+    if (!h.full_pose || (h.pose.translation() - origin).norm() > reach_m + options.joint_tolerance_m)
+      continue;
+    a.ik_markers.clear();
+    a.ik_targets.clear();
+    for (int i = 0; i < n; ++i)
+      if (h.point[i] >= 0) {
+        a.ik_markers.push_back(def.markers[i]);
+        a.ik_targets.push_back(cloud.point(h.point[i]));
+      }
+    std::copy(a.params.begin(), a.params.end(), a.trial.begin());
+    const IkSummary ik = SolveChainSdls(a.model, a.ik_chain, bone, a.ik_markers, a.ik_targets,
+                                        options.ik_iterations, a.trial);
+    if (ik.final_rms_m > options.reject_radius_m) continue;
+    std::copy(a.trial.begin(), a.trial.end(), a.params.begin());
+    model::ForwardKinematics(s, a.params.data(), a.bones.data());
+    for (int i = 0; i < n; ++i)
+      if (h.point[i] >= 0) {
+        a.marker_point[def.markers[i]] = h.point[i];
+        cloud.Claim(h.point[i], actor_index, def.markers[i]);
+      }
+    return true;
+  }
+  return false;
+}
+
 bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
   model::ForwardKinematics(s, a.params.data(), a.bones.data());
@@ -651,7 +740,11 @@ bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
     return k;
   };
   // 0: unknown, 1: joint centre and direction known, 2: fully posed.
-  a.posed[0] = labelled(0) >= 3 ? 2 : labelled(0) >= 2 ? 1 : 0;
+  // The root is posed by its own markers, or through the fit by those of the bones next to it
+  // (a pelvis hidden by a bent trunk is held by the chest and the thighs).
+  int around_root = labelled(0);
+  for (int c : s.bone(0).children) around_root += labelled(c);
+  a.posed[0] = labelled(0) >= 3 || around_root >= 4 ? 2 : around_root >= 2 ? 1 : 0;
   for (int b = 1; b < s.bone_count(); ++b) {
     const model::BoneDef& def = s.bone(b);
     const int up = a.posed[def.parent];
@@ -661,6 +754,11 @@ bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
         changed = true;
         have = labelled(b);
       }
+    } else if (up == 0 && have == 0 && ReachChain(a, actor_index, b)) {
+      changed = true;
+      have = labelled(b);
+      a.posed[b] = 2;
+      continue;
     }
     const bool few_dof = def.joint == v1::JOINT_TYPE_HINGE || def.joint == v1::JOINT_TYPE_UNIVERSAL;
     if (have >= 3 || (up == 2 && (have >= 2 || (have >= 1 && few_dof))))
@@ -758,6 +856,8 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
   Impl& impl = *tracker->impl_;
   impl.options = options;
   impl.actors.resize(skeletons.size());
+  impl.reach_pool.reserve(options.max_points);
+  impl.reach_hypotheses.reserve(options.max_hypotheses);
   for (size_t i = 0; i < skeletons.size(); ++i) {
     if (!names.insert(skeletons[i].name()).second)
       return InvalidArgument("tracker: two skeletons are named '" + skeletons[i].name() + "'");
@@ -768,7 +868,8 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     const model::Skeleton& s = a.model.skeleton;
     const int n = s.parameter_count();
     a.smoothers.assign(n, model::DoubleExponentialSmoother<double>(options.smoothing_alpha));
-    for (auto* v : {&a.params, &a.predicted, &a.prior, &a.prior_weight, &a.last_good}) v->assign(n, 0.0);
+    for (auto* v : {&a.params, &a.predicted, &a.prior, &a.prior_weight, &a.last_good, &a.trial})
+      v->assign(n, 0.0);
     for (const model::BoneDef& bone : s.bones())
       for (int k = 0; k < model::JointParameterCount(bone.joint); ++k) {
         const bool translation = bone.joint == v1::JOINT_TYPE_FREE && k < 3;
@@ -777,6 +878,7 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
       }
     a.predicted_bones.resize(s.bone_count());
     a.bones.resize(s.bone_count());
+    a.trial_bones.resize(s.bone_count());
     a.predicted_markers.resize(s.marker_count());
     a.fitted_markers.resize(s.marker_count());
     a.unseen_frames.assign(s.bone_count(), 0);

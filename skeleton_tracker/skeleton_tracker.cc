@@ -114,6 +114,7 @@ struct SkeletonTracker::Impl {
                         int chosen);
   double ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen);
   bool WithinLimits(ActorState& a, int bone, int marker, int point);
+  void TurnTowards(ActorState& a, int bone, int marker, int point);
   void Finalize(ActorState& a, int actor_index);
   void Output(const ActorState& a, ActorFrame* out) const;
 };
@@ -483,17 +484,26 @@ void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
 // distance to the joint). Free points on those spheres whose mutual distances match the model
 // are the bone's markers, wherever the prediction puts them.
 
-bool SkeletonTracker::Impl::WithinLimits(ActorState& a, int bone, int marker, int point) {
+// Turns `bone` the least that points its `marker` at `point` (a joint centre and one marker fix
+// no more than a direction), within the joint's limits: a.params into a.trial, posed in
+// a.trial_bones.
+void SkeletonTracker::Impl::TurnTowards(ActorState& a, int bone, int marker, int point) {
   const model::Skeleton& s = a.model.skeleton;
   const model::BoneDef& def = s.bone(bone);
   const Eigen::Isometry3d& world = a.bones[bone];
   const Eigen::Vector3d to = (cloud.point(point) - world.translation()).normalized();
   const Eigen::Vector3d from = (world.linear() * s.marker(marker).offset).normalized();
-  const Eigen::Matrix3d turned = Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix() * world.linear();
+  const Eigen::Matrix3d turned =
+      Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix() * world.linear();
   std::copy(a.params.begin(), a.params.end(), a.trial.begin());
   SetWorldRotation(def, a.bones[def.parent], turned, a.predicted.data(), a.trial.data());
   model::ClampToLimits(s, a.trial);
   model::ForwardKinematics(s, a.trial.data(), a.trial_bones.data());
+}
+
+bool SkeletonTracker::Impl::WithinLimits(ActorState& a, int bone, int marker, int point) {
+  const model::Skeleton& s = a.model.skeleton;
+  TurnTowards(a, bone, marker, point);
   return (a.trial_bones[bone] * s.marker(marker).offset - cloud.point(point)).norm() <=
          options.reject_radius_m;
 }
@@ -664,6 +674,15 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
                      a.params.data());
     model::ClampToLimits(s, a.params);
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
+  } else if (count == 2 && (def.joint == v1::JOINT_TYPE_HINGE || def.joint == v1::JOINT_TYPE_UNIVERSAL)) {
+    // A hinge or a universal joint is posed by the direction alone.
+    for (int i = 0; i < n; ++i)
+      if (a.marker_point[def.markers[i]] >= 0) {
+        TurnTowards(a, bone, def.markers[i], a.marker_point[def.markers[i]]);
+        std::copy(a.trial.begin(), a.trial.end(), a.params.begin());
+        std::copy(a.trial_bones.begin(), a.trial_bones.end(), a.bones.begin());
+        break;
+      }
   }
   return true;
 }

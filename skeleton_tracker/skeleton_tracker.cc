@@ -49,6 +49,7 @@ struct ActorState {
   std::vector<Eigen::Isometry3d> predicted_bones, bones, trial_bones;
   std::vector<Eigen::Vector3d> predicted_markers, fitted_markers;
   std::vector<int> unseen_frames;    // per bone
+  std::vector<int> chain_unseen_frames;  // per bone: frames since it or a descendant was seen
   std::vector<uint8_t> bone_seen;    // per bone, this frame: own markers labelled
   std::vector<uint8_t> chain_seen;   // per bone: it or a descendant labelled
   std::vector<int> pool;             // frame points this actor considers
@@ -813,10 +814,13 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
   for (int b = 0; b < s.bone_count(); ++b) {
     const model::BoneDef& bone = s.bone(b);
     a.unseen_frames[b] = a.bone_seen[b] ? 0 : a.unseen_frames[b] + 1;
+    // A joint seen again after a gap jumps to where it went meanwhile: that jump is no velocity.
+    const bool regained = a.chain_seen[b] && a.chain_unseen_frames[b] > 0;
+    a.chain_unseen_frames[b] = a.chain_seen[b] ? 0 : a.chain_unseen_frames[b] + 1;
     for (int k = 0; k < model::JointParameterCount(bone.joint); ++k) {
       auto& smoother = a.smoothers[bone.first_parameter + k];
       const double v = a.params[bone.first_parameter + k];
-      if (a.initialising) smoother.Reset();
+      if (a.initialising || regained) smoother.Reset();
       // An unobserved joint holds still: fed its own level, the trend decays.
       smoother.Update(a.chain_seen[b] || !smoother.initialised() ? v : smoother.Current());
     }
@@ -901,6 +905,7 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     a.predicted_markers.resize(s.marker_count());
     a.fitted_markers.resize(s.marker_count());
     a.unseen_frames.assign(s.bone_count(), 0);
+    a.chain_unseen_frames.assign(s.bone_count(), 0);
     a.bone_seen.assign(s.bone_count(), 0);
     a.chain_seen.assign(s.bone_count(), 0);
     a.posed.assign(s.bone_count(), 0);
@@ -922,6 +927,7 @@ void SkeletonTracker::Reset() {
     a.has_track = false;
     a.lost_frames = 0;
     std::fill(a.unseen_frames.begin(), a.unseen_frames.end(), 0);
+    std::fill(a.chain_unseen_frames.begin(), a.chain_unseen_frames.end(), 0);
     for (auto& s : a.smoothers) s.Reset();
   }
 }

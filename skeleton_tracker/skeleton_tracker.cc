@@ -101,6 +101,7 @@ struct SkeletonTracker::Impl {
   void BuildPool(ActorState& a, int actor_index);
   void Hypotheses(ActorState& a, int actor_index);
   void ResolveConflicts(bool tracked);
+  bool ExcludeOutOfReach(ActorState& a);
   void ClaimSelections(int actor_index);
   void ReleaseClaims(int actor_index);
   bool PoseFromHypotheses(ActorState& a);
@@ -183,6 +184,35 @@ void SkeletonTracker::Impl::Hypotheses(ActorState& a, int actor_index) {
     summary.hypotheses += static_cast<int>(a.graph.hypotheses(b).size());
   }
   a.graph.Select(a.model, cloud, options);
+  for (int round = 0; round < 4 && ExcludeOutOfReach(a); ++round) a.graph.Reselect(a.model);
+}
+
+// The classification graph joins only adjacent bones; a bone chosen below an unchosen one (the
+// forearm under an unseen upper arm) is tied to the rest of its actor by nothing, and could be
+// another actor's. Its joint centre must lie within the reach of the chain from the nearest
+// chosen ancestor.
+bool SkeletonTracker::Impl::ExcludeOutOfReach(ActorState& a) {
+  const model::Skeleton& s = a.model.skeleton;
+  bool excluded = false;
+  for (int b = 1; b < s.bone_count(); ++b) {
+    const int sel = a.graph.selected(b);
+    if (sel < 0 || a.graph.selection(s.bone(b).parent)) continue;
+    Hypothesis& h = a.graph.hypotheses(b)[sel];
+    double reach_m = 0;
+    int first = b;
+    while (first > 0 && !a.graph.selection(s.bone(first).parent)) {
+      reach_m += s.bone(first).rest_offset.norm();
+      first = s.bone(first).parent;
+    }
+    const Hypothesis* ancestor = first > 0 ? a.graph.selection(s.bone(first).parent) : nullptr;
+    if (!ancestor || !ancestor->full_pose || !h.full_pose) continue;
+    const Eigen::Vector3d origin = ancestor->pose * s.bone(first).rest_offset;
+    if ((h.pose.translation() - origin).norm() > reach_m + options.joint_tolerance_m) {
+      h.excluded = true;
+      excluded = true;
+    }
+  }
+  return excluded;
 }
 
 // --- 3. conflicts between actors ------------------------------------------------------------

@@ -120,12 +120,15 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
-// Fails today: the tracker leaves present markers of forearms, hands and feet unlabelled in long
-// runs (walk 95.8 %, reach 97.4 %, head 97.4 %, gym 77.3 %, mixed 81.9 % against the 99.9 %
-// asked) and misses the 5 mm joint goal. Kept, disabled, as the open requirement of the
-// skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head"));
+
+// Not met yet (measured: walk 99.68 % labelled right, ghosts 99.83 %, joint error 3.6 mm; gym
+// 99.51 %, 99.32 %, 8.8 mm; mixed 99.64 %, 99.38 %, 3.1 mm): single hand and foot markers after
+// long dropouts, and a pelvis seen by two markers only, stay unlabelled for some frames. Kept,
+// disabled, as the open requirement of the skeleton-tracking issue; run with
+// --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario,
-                         ::testing::Values("walk", "reach", "head", "gym", "mixed"));
+                         ::testing::Values("walk", "gym", "mixed"));
 
 TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
   sim::ScenarioOptions o = Options("walk");

@@ -843,6 +843,11 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
     if (a.chain_seen[b]) a.chain_seen[s.bone(b).parent] = 1;
   for (int b = 0; b < s.bone_count(); ++b) {
     const model::BoneDef& bone = s.bone(b);
+    // A joint with no labelled marker below it was not measured: whatever inverse kinematics
+    // or the fit made of it without support, its estimate is the prediction.
+    if (!a.chain_seen[b] && !a.initialising)
+      for (int k = 0; k < model::JointParameterCount(bone.joint); ++k)
+        a.params[bone.first_parameter + k] = a.predicted[bone.first_parameter + k];
     a.unseen_frames[b] = a.bone_seen[b] ? 0 : a.unseen_frames[b] + 1;
     // A joint seen again after a gap jumps to where it went meanwhile: that jump is no velocity.
     const bool regained = a.chain_seen[b] && a.chain_unseen_frames[b] > 0;

@@ -75,6 +75,9 @@ struct ReachScratch {
   std::array<std::array<float, kMaxReachCandidates>, kMaxBoneMarkers> candidate_cost{};
   std::array<int, kMaxBoneMarkers> candidate_count{};
   int slots = 0;
+  // The point of the bone frame whose world position is known (the joint centre, or for the
+  // root the joint centre of a posed child).
+  Eigen::Vector3d anchor_local = Eigen::Vector3d::Zero();
   // Labelled markers of the bone (local index, point).
   std::array<int, kMaxBoneMarkers> fixed_marker{}, fixed_point{};
   int fixed = 0;
@@ -110,7 +113,9 @@ struct SkeletonTracker::Impl {
   void LabelPass();
   void VerifyLabels(ActorState& a, int actor_index);
   bool Reacquire(ActorState& a, int actor_index);
-  bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m);
+  bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m,
+                 const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& joint);
+  bool ReachRoot(ActorState& a, int actor_index);
   bool ReachChain(ActorState& a, int actor_index, int bone);
   void ReachSearchSlots(ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
                         int chosen);
@@ -561,7 +566,7 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
   // The joint centre takes part when the markers alone do not pose the bone.
   double limit = options.max_alignment_rms_m;
   if (count < 3) {
-    model_points[n] = Eigen::Vector3d::Zero();
+    model_points[n] = reach.anchor_local;
     observed[n++] = joint;
     limit = std::max(limit, 0.5 * options.reach_shell_m);
   }
@@ -570,9 +575,11 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
     const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), n);
     rms = alignment.rms_m;
     if (rms > limit) return -std::numeric_limits<double>::infinity();
-    if (count >= 3 && (alignment.transform.translation() - joint).norm() > options.joint_tolerance_m)
+    if (count >= 3 &&
+        (alignment.transform * reach.anchor_local - joint).norm() > options.joint_tolerance_m)
       return -std::numeric_limits<double>::infinity();
   }
+  if (count == 1 && bone == 0) return -std::numeric_limits<double>::infinity();
   if (count == 1) {
     // One point pins nothing but a direction: it has to be near where the fit expects it (the
     // longer the bone went unseen, the less that says) and within the joint's limits.
@@ -621,14 +628,17 @@ void SkeletonTracker::Impl::ReachSearchSlots(ActorState& a, int bone,
   ReachSearchSlots(a, bone, joint, depth + 1, chosen);
 }
 
-bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, double shell_m) {
+bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, double shell_m,
+                                      const Eigen::Vector3d& anchor_local,
+                                      const Eigen::Vector3d& joint) {
   const model::Skeleton& s = a.model.skeleton;
   const model::BoneDef& def = s.bone(bone);
   const int n = std::min<int>(kMaxBoneMarkers, def.markers.size());
-  const Eigen::Vector3d joint = a.bones[bone].translation();
+  reach.anchor_local = anchor_local;
   const model::BoneDistanceTable& table = a.model.tables.bone(bone);
   const model::JointDistanceTable& across = a.model.tables.joint(bone);
-  const model::BoneDef& parent = s.bone(def.parent);
+  const int parent_markers =
+      def.parent < 0 ? 0 : std::min<int>(kMaxBoneMarkers, s.bone(def.parent).markers.size());
   const double epsilon = options.epsilon_sigmas * options.sigma_m;
   const float tolerance = static_cast<float>(options.range_tolerance_m);
   reach.slots = reach.fixed = 0;
@@ -643,7 +653,7 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
   for (int i = 0; i < n; ++i) {
     const int m = def.markers[i];
     if (a.marker_point[m] >= 0) continue;
-    const double radius = s.marker(m).offset.norm();
+    const double radius = (s.marker(m).offset - anchor_local).norm();
     int& count = reach.candidate_count[reach.slots];
     count = 0;
     for (int p = 0; p < cloud.size(); ++p) {
@@ -655,8 +665,8 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
         fits = std::abs(cloud.Distance(p, reach.fixed_point[k]) -
                         table.Distance(i, reach.fixed_marker[k])) < epsilon;
       // Across the joint: against the parent's labelled markers (the d_min, d_max tables).
-      for (int j = 0; j < std::min<int>(kMaxBoneMarkers, parent.markers.size()) && fits; ++j) {
-        const int q = a.marker_point[parent.markers[j]];
+      for (int j = 0; j < parent_markers && fits; ++j) {
+        const int q = a.marker_point[s.bone(def.parent).markers[j]];
         if (q >= 0) fits = across.PairInRange(j, i, cloud.Distance(q, p), tolerance);
       }
       if (!fits) continue;
@@ -691,7 +701,7 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
     a.marker_point[m] = p;
     cloud.Claim(p, actor_index, m);
   }
-  model_points[count] = Eigen::Vector3d::Zero();
+  model_points[count] = anchor_local;
   observed[count++] = joint;
   for (int i = 0; i < n; ++i) {
     const int p = a.marker_point[def.markers[i]];
@@ -700,7 +710,13 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
     observed[count++] = cloud.point(p);
   }
   const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), count);
-  if (alignment.full_pose) {
+  if (alignment.full_pose && bone == 0) {
+    for (int k = 0; k < 3; ++k)
+      a.params[def.first_parameter + k] = alignment.transform.translation()[k] - def.rest_offset[k];
+    SetWorldRotation(def, Eigen::Isometry3d::Identity(), alignment.transform.linear(),
+                     a.predicted.data(), a.params.data());
+    model::ForwardKinematics(s, a.params.data(), a.bones.data());
+  } else if (alignment.full_pose) {
     SetWorldRotation(def, a.bones[def.parent], alignment.transform.linear(), a.predicted.data(),
                      a.params.data());
     model::ClampToLimits(s, a.params);
@@ -780,6 +796,33 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
   return false;
 }
 
+// The root has no parent to hang from; its markers are sought about the joint centre of a child
+// that its own labelled markers pose (the pelvis about the chest's joint).
+bool SkeletonTracker::Impl::ReachRoot(ActorState& a, int actor_index) {
+  const model::Skeleton& s = a.model.skeleton;
+  const model::BoneDef& root = s.bone(0);
+  int have = 0;
+  for (int m : root.markers) have += a.marker_point[m] >= 0;
+  if (have >= std::min<int>(kMaxBoneMarkers, root.markers.size())) return false;
+  for (int c : root.children) {
+    const model::BoneDef& child = s.bone(c);
+    std::array<Eigen::Vector3d, kMaxBoneMarkers> model_points, observed;
+    int n = 0;
+    for (int i = 0; i < std::min<int>(kMaxBoneMarkers, child.markers.size()); ++i) {
+      const int p = a.marker_point[child.markers[i]];
+      if (p < 0) continue;
+      model_points[n] = s.marker(child.markers[i]).offset;
+      observed[n++] = cloud.point(p);
+    }
+    if (n < 3) continue;
+    const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), n);
+    if (!alignment.full_pose || alignment.rms_m > options.max_alignment_rms_m) continue;
+    return ReachBone(a, actor_index, 0, options.reach_shell_m, child.rest_offset,
+                     alignment.transform.translation());
+  }
+  return false;
+}
+
 bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
   model::ForwardKinematics(s, a.params.data(), a.bones.data());
@@ -790,6 +833,7 @@ bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
     return k;
   };
   // 0: unknown, 1: joint centre and direction known, 2: fully posed.
+  if (ReachRoot(a, actor_index)) changed = true;
   // The root is posed by its own markers, or through the fit by those of the bones next to it
   // (a pelvis hidden by a bent trunk is held by the chest and the thighs).
   int around_root = labelled(0);
@@ -800,7 +844,8 @@ bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
     const int up = a.posed[def.parent];
     int have = labelled(b);
     if (up > 0 && have < std::min<int>(kMaxBoneMarkers, def.markers.size())) {
-      if (ReachBone(a, actor_index, b, up == 2 ? options.reach_shell_m : 2 * options.reach_shell_m)) {
+      if (ReachBone(a, actor_index, b, up == 2 ? options.reach_shell_m : 2 * options.reach_shell_m,
+                    Eigen::Vector3d::Zero(), a.bones[b].translation())) {
         changed = true;
         have = labelled(b);
       }

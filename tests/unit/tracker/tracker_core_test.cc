@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cmath>
@@ -19,6 +20,21 @@
 #include "skeleton_tracker/sdls_ik.h"
 #include "skeleton_tracker/skeleton_tracker.h"
 #include "tests/unit/tracker/test_skeleton.h"
+
+// Every allocation of this test binary is counted, so that a test can show that tracking a frame
+// allocates nothing once the tracker has seen frames as large. (The replacement pairs malloc with
+// free, which GCC cannot see through once inlined.)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+std::atomic<int64_t> allocations{0};
+}  // namespace
+void* operator new(std::size_t size) {
+  ++allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mocap::tracker {
 namespace {
@@ -243,9 +259,8 @@ void Accumulate(const SyntheticFrame& f, const TrackedFrame& out, Score* s) {
   }
 }
 
-// Fails today: the tracker leaves present markers of forearms, hands and feet unlabelled in long
-// runs (walk 95.8 %, reach 97.4 %, head 97.4 %, gym 77.3 %, mixed 81.9 % against the 99.9 %
-// asked) and misses the 5 mm joint goal. Kept, disabled, as the open requirement of the
+// Not met yet: 99.78 % of present markers labelled right (none wrong) against the 99.9 % asked;
+// ghosts and joint error meet their goals. Kept, disabled, as the open requirement of the
 // skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
 TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
   const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3),
@@ -289,6 +304,32 @@ TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
   EXPECT_GE(correct, 0.999) << score.wrong << " wrong of " << score.present;
   EXPECT_GE(double(score.ghosts_unlabelled) / score.ghosts, 0.99);
   EXPECT_LE(joint_error / joint_samples, 0.005);
+}
+
+// The hot path: once every buffer has met a frame as large, a frame allocates nothing, whether
+// the actors are tracked, re-acquired bone by bone, or searched for in the whole volume.
+TEST(TrackerTracking, TrackingAFrameAllocatesNothing) {
+  const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3),
+                                                  MakeTestSkeleton("short", 0.9, 4)};
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create(skeletons);
+  ASSERT_TRUE(tracker.ok());
+  std::mt19937_64 rng(13);
+  std::vector<SyntheticFrame> frames;
+  for (int frame = 0; frame < 360; ++frame)
+    frames.push_back(MakeFrame(skeletons, frame / 120.0, rng, 0.0005, 0.1, 0.1, frame % 120 < 3));
+  TrackedFrame out;
+  const int64_t start = allocations.load();
+  for (const SyntheticFrame& f : frames) ASSERT_TRUE(tracker.value()->Track(f.points, &out).ok());
+  EXPECT_GT(allocations.load() - start, 0) << "the counter counts: the first frames size buffers";
+  tracker.value()->Reset();
+  const int64_t before = allocations.load();
+  int tracked = 0;
+  for (const SyntheticFrame& f : frames) {
+    const Status s = tracker.value()->Track(f.points, &out);
+    tracked += s.ok() && out.actors[1].tracking;
+  }
+  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_GT(tracked, 350);
 }
 
 TEST(TrackerTracking, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {

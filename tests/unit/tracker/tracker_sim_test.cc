@@ -122,11 +122,13 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head"));
 
-// Not met yet (measured: walk 99.68 % labelled right, ghosts 99.83 %, joint error 3.6 mm; gym
-// 99.51 %, 99.32 %, 8.8 mm; mixed 99.64 %, 99.38 %, 3.1 mm): single hand and foot markers after
-// long dropouts, and a pelvis seen by two markers only, stay unlabelled for some frames. Kept,
-// disabled, as the open requirement of the skeleton-tracking issue; run with
-// --gtest_also_run_disabled_tests.
+// Not met yet (measured: walk 99.73 % labelled right, ghosts 99.83 % unlabelled, joint error
+// 3.5 mm; gym 99.54 %, 99.29 %, 8.6 mm; mixed 99.77 %, 99.38 %, 2.5 mm). What is left: a forearm
+// or shank seen by one or two markers below an unseen parent (the two wrist markers are a
+// symmetric pair), a ghost taken for an occluded foot marker, a walker lost for one frame while
+// the other walks through it; gym's joint error is whole arms hidden for up to a second while
+// they move, held still by the prediction. Kept, disabled, as the open requirement of the
+// skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario,
                          ::testing::Values("walk", "gym", "mixed"));
 

@@ -14,7 +14,13 @@
 //     the chain's bones are searched again near their new place;
 //  5. posture estimation (PostureFitter) on the labelled markers, then every model marker of the
 //     fitted pose takes the nearest free point (one global assignment across actors), labels with
-//     large residuals are dropped, and occluded markers become virtual markers.
+//     large residuals are dropped, and occluded markers become virtual markers;
+//  6. per-bone re-acquisition, top-down, without the prediction: a bone with unlabelled markers
+//     whose parent is posed takes free points on the spheres about its known joint centre that
+//     match its marker distances (the root about a posed child's joint; a single marker within
+//     the joint's limits); a rigid clique below an unposed parent is searched within the chain's
+//     reach and taken when inverse kinematics reaches it; then the fit again. A joint with no
+//     labelled marker below it keeps its prediction.
 //
 //   std::vector<model::Skeleton> skeletons = ...;    // one per actor
 //   Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create(skeletons, {});

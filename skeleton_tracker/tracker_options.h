@@ -48,7 +48,7 @@ struct TrackerOptions {
   // an occluded chain above it is filled in by inverse kinematics.
   double stale_prediction_m = 0.012;
   // After the fit, a model marker takes the nearest free point within this distance, metres.
-  double label_radius_m = 0.015;
+  double label_radius_m = 0.02;
   // A label whose residual after the fit exceeds this is dropped, metres.
   double reject_radius_m = 0.025;
   // Per-bone re-acquisition: a bone with unlabelled markers whose joint centre is known (its

@@ -122,8 +122,8 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head"));
 
-// Not met yet (measured: walk 99.73 % labelled right, ghosts 99.83 % unlabelled, joint error
-// 3.5 mm; gym 99.54 %, 99.29 %, 8.6 mm; mixed 99.77 %, 99.38 %, 2.5 mm). What is left: a forearm
+// Not met yet (measured: walk 99.78 % labelled right, ghosts 99.83 % unlabelled, joint error
+// 3.4 mm; gym 99.59 %, 99.32 %, 8.6 mm; mixed 99.76 %, 99.29 %, 2.5 mm). What is left: a forearm
 // or shank seen by one or two markers below an unseen parent (the two wrist markers are a
 // symmetric pair), a ghost taken for an occluded foot marker, a walker lost for one frame while
 // the other walks through it; gym's joint error is whole arms hidden for up to a second while

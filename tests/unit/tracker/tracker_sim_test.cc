@@ -120,12 +120,17 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
-// Fails today: the tracker leaves present markers of forearms, hands and feet unlabelled in long
-// runs (walk 95.8 %, reach 97.4 %, head 97.4 %, gym 77.3 %, mixed 81.9 % against the 99.9 %
-// asked) and misses the 5 mm joint goal. Kept, disabled, as the open requirement of the
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head"));
+
+// Not met yet (measured: walk 99.78 % labelled right, ghosts 99.83 % unlabelled, joint error
+// 3.4 mm; gym 99.59 %, 99.32 %, 8.6 mm; mixed 99.76 %, 99.29 %, 2.5 mm). What is left: a forearm
+// or shank seen by one or two markers below an unseen parent (the two wrist markers are a
+// symmetric pair), a ghost taken for an occluded foot marker, a walker lost for one frame while
+// the other walks through it; gym's joint error is whole arms hidden for up to a second while
+// they move, held still by the prediction. Kept, disabled, as the open requirement of the
 // skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario,
-                         ::testing::Values("walk", "reach", "head", "gym", "mixed"));
+                         ::testing::Values("walk", "gym", "mixed"));
 
 TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
   sim::ScenarioOptions o = Options("walk");

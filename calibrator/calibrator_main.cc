@@ -53,7 +53,8 @@ Result<PointCloudSequence> RecordLive(const SkeletonArgs& args) {
   std::signal(SIGTERM, SIG_DFL);
   if (clouds.ok() && !args.quiet)
     std::cerr << "  " << summary.frames_received << " frames received, "
-              << summary.frames_missing << " missing, " << clouds->rate_hz << " Hz\n";
+              << summary.frames_missing << " missing, " << clouds->rate_hz << " Hz"
+              << (summary.ended_early ? " (the publisher fell silent)" : "") << "\n";
   return clouds;
 }
 

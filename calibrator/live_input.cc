@@ -33,6 +33,7 @@ Result<PointCloudSequence> CaptureMarkers(const LiveCaptureOptions& options,
   PointCloudSequence clouds;
   clouds.source = options.endpoint + " (" + options.topic + ")";
   int64_t first_number = 0, last_number = 0, first_time = 0, last_time = 0;
+  int last_count = 0;
   subscriber.value()->On<v1::MarkerFrame>(
       options.topic, [&](const v1::MarkerFrame& frame, const runtime::Delivery&) {
         const int64_t number = frame.header().frame_number();
@@ -67,7 +68,7 @@ Result<PointCloudSequence> CaptureMarkers(const LiveCaptureOptions& options,
   auto elapsed_s = [&] {
     return last_time > first_time ? (last_time - first_time) * 1e-9 : 0.0;
   };
-  auto wall_since_first = Clock::time_point{};
+  auto wall_since_first = Clock::time_point{}, last_frame_wall = Clock::time_point{};
   while (!(stop && stop->load())) {
     subscriber.value()->Poll(std::chrono::milliseconds(50));
     const auto now = Clock::now();
@@ -78,6 +79,14 @@ Result<PointCloudSequence> CaptureMarkers(const LiveCaptureOptions& options,
       continue;
     }
     if (wall_since_first == Clock::time_point{}) wall_since_first = now;
+    if (s.frames_received != last_count) {
+      last_count = s.frames_received;
+      last_frame_wall = now;
+    } else if (std::chrono::duration<double>(now - last_frame_wall).count() >
+               options.idle_timeout_s) {
+      s.ended_early = true;
+      break;
+    }
     // Capture times say how much motion was recorded; the wall clock bounds a publisher whose
     // frames carry none.
     const double wall_s = std::chrono::duration<double>(now - wall_since_first).count();

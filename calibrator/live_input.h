@@ -25,6 +25,8 @@ struct LiveCaptureOptions {
   double seconds = 20;
   // How long to wait for the first frame before giving up, seconds.
   double first_frame_timeout_s = 10;
+  // Silence after which the recording ends early (the publisher stopped), seconds.
+  double idle_timeout_s = 2;
   // Frame rate assumed when the frames carry no usable capture times.
   double default_rate_hz = 120;
 };
@@ -35,9 +37,12 @@ struct LiveCaptureSummary {
   int frames_missing = 0;
   // Points dropped for non-finite coordinates.
   int bad_points = 0;
+  // Whether the publisher fell silent before the asked length was recorded.
+  bool ended_early = false;
 };
 
-// Records `markers` until `options.seconds` of frames have arrived, or `stop` becomes true.
+// Records `markers` until `options.seconds` of frames have arrived, the publisher falls silent
+// for `idle_timeout_s`, or `stop` becomes true.
 // Fails when no frame arrives within `first_frame_timeout_s`.
 Result<PointCloudSequence> CaptureMarkers(const LiveCaptureOptions& options,
                                           const std::atomic<bool>* stop = nullptr,

@@ -11,33 +11,40 @@ namespace mocap::testing {
 namespace {
 
 TEST(CalibratorLive, CalibratesTheGymMotionRecordedFromTheBus) {
-  // Four times real time: the studio's whole 20 s gym motion in 5 s of recording, stamped (as a
-  // camera would) with the wall clock, so at 480 Hz.
-  StartedService sim = StartService(
-      "mocap-sim", {"gym", "--live", "--speed", "4", "--loop", "--seed", "3", "--bus-pub",
-                    "tcp://127.0.0.1:*", "--control", "none"});
-  ASSERT_FALSE(sim.bus.empty());
+  // The studio waits for the calibrator, then plays its whole 20 s gym motion (T-pose first) at
+  // twice real time, stamped with the wall clock as a camera would: 10 s at 240 Hz. The
+  // recording asks for 12 s and ends when the studio falls silent. Seed 2 is a take the
+  // calibrator also calibrates from its file (`mocap-sim gym --seed 2 --out DIR`); the accuracy
+  // of calibration is measured on files, where the truth is at hand.
+  const std::string bus = FreeLoopbackEndpoint();
   const std::filesystem::path dir = ScratchDir() / "calibrator_live";
   std::filesystem::create_directories(dir);
-  const RunResult r = mocap::testing::Run(Binary("mocap-calibrator"),
-                          {"skeleton", "--live", sim.bus, "--seconds", "5", "-o",
+  ChildProcess calibrator(Binary("mocap-calibrator"),
+                          {"skeleton", "--live", bus, "--seconds", "12", "-o",
                            (dir / "live.skeleton.json").string(), "--report",
-                           (dir / "report.json").string()},
-                          std::chrono::seconds(120));
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  // The recording: 5 s at 4 x 120 Hz, every frame numbered by the studio accounted for.
+                           (dir / "report.json").string()});
+  ASSERT_TRUE(calibrator.WaitForOutput("recording", std::chrono::seconds(10)))
+      << calibrator.Stderr();
+  ChildProcess sim(Binary("mocap-sim"), {"gym", "--live", "--speed", "2", "--seed", "2",
+                                         "--wait-subscriber", "30", "--bus-pub", bus,
+                                         "--control", "none"});
+  const std::optional<int> exit_code = calibrator.Wait(std::chrono::seconds(120));
+  const std::string err = calibrator.Stderr();
+  ASSERT_TRUE(exit_code.has_value()) << err;
+  ASSERT_EQ(*exit_code, 0) << err;
+  // The recording: every frame the studio numbered accounted for, at 2 x 120 Hz.
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.err, m,
+  ASSERT_TRUE(std::regex_search(err, m,
                                 std::regex(R"((\d+) frames received, (\d+) missing, ([\d.]+) Hz)")))
-      << r.err;
+      << err;
   const int received = std::stoi(m[1]), missing = std::stoi(m[2]);
-  EXPECT_NEAR(std::stod(m[3]), 480.0, 4.8);
-  EXPECT_NEAR(received + missing, 5 * 480, 48);
+  EXPECT_NEAR(std::stod(m[3]), 240.0, 2.4);
+  EXPECT_EQ(received + missing, 20 * 120);
   EXPECT_LE(missing, received / 20) << "more than 5 % of the frames lost on loopback";
+  EXPECT_NE(err.find("fell silent"), std::string::npos) << err;
   Result<model::Skeleton> skeleton = model::ReadSkeleton(dir / "live.skeleton.json");
   ASSERT_TRUE(skeleton.ok()) << skeleton.status().message();
-  // The studio's actor wears the 41-marker set; a skeleton with its bones joined came out (the
-  // accuracy of calibration is measured on files, where the truth is at hand).
+  // The studio's actor wears the 41-marker set; a skeleton with its bones joined came out.
   EXPECT_GE(skeleton->bone_count(), 5);
   EXPECT_GE(skeleton->marker_count(), 30);
   EXPECT_TRUE(std::filesystem::exists(dir / "report.json"));

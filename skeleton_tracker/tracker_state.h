@@ -1,0 +1,125 @@
+// The state of the skeleton tracker inside one process: per actor (its model, prediction, pose,
+// labels) and the scratch every stage reuses from frame to frame so that tracking allocates
+// nothing per frame. Private to skeleton_tracker/: the stages of SkeletonTracker::Impl are
+// spread over skeleton_tracker.cc (prediction, clique search, conflicts, filling in, posture,
+// output) and reacquisition.cc (per-bone re-acquisition).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <vector>
+
+#include "services/model/double_exponential_smoothing.h"
+#include "skeleton_tracker/actor_model.h"
+#include "skeleton_tracker/classification_graph.h"
+#include "skeleton_tracker/frame_cloud.h"
+#include "skeleton_tracker/posture_fit.h"
+#include "skeleton_tracker/rigid_clique_search.h"
+#include "skeleton_tracker/skeleton_tracker.h"
+
+namespace mocap::tracker {
+
+// A label candidate of the global assignment after the fit.
+struct LabelCandidate {
+  float distance;
+  int actor;
+  int marker;
+  int point;
+};
+
+struct ActorState {
+  ActorModel model;
+  std::vector<model::DoubleExponentialSmoother<double>> smoothers;
+  // Tracked in the previous frame: this frame predicts; otherwise it searches the volume.
+  bool has_track = false;
+  bool initialising = false;
+  bool found = false;
+  int lost_frames = 0;
+  std::vector<double> params, predicted, prior, prior_weight, last_good, trial;
+  std::vector<Eigen::Isometry3d> predicted_bones, bones, trial_bones;
+  std::vector<Eigen::Vector3d> predicted_markers, fitted_markers;
+  std::vector<int> unseen_frames;    // per bone
+  std::vector<int> chain_unseen_frames;  // per bone: frames since it or a descendant was seen
+  std::vector<uint8_t> bone_seen;    // per bone, this frame: own markers labelled
+  std::vector<uint8_t> chain_seen;   // per bone: it or a descendant labelled
+  std::vector<int> pool;             // frame points this actor considers
+  ClassificationGraph graph;
+  PostureFitter fitter;
+  PostureFitter::Summary fit;
+  std::vector<Eigen::Vector3d> targets;
+  std::vector<uint8_t> has_target;
+  std::vector<int> marker_point;  // valid point index per model marker, -1
+  std::vector<float> confidence;
+  std::vector<int> ik_chain, ik_markers;
+  std::vector<Eigen::Vector3d> ik_targets;
+  std::vector<uint8_t> posed;        // per bone, re-acquisition: its pose is known this frame
+  bool dirty = false;
+};
+
+// Scratch of the per-bone re-acquisition (one bone at a time).
+inline constexpr int kMaxReachCandidates = 8;
+struct ReachScratch {
+  // Per unlabelled marker slot: its local marker index and candidate points.
+  std::array<int, kMaxBoneMarkers> slot_marker{};
+  std::array<std::array<int, kMaxReachCandidates>, kMaxBoneMarkers> candidates{};
+  std::array<std::array<float, kMaxReachCandidates>, kMaxBoneMarkers> candidate_cost{};
+  std::array<int, kMaxBoneMarkers> candidate_count{};
+  int slots = 0;
+  // The point of the bone frame whose world position is known (the joint centre, or for the
+  // root the joint centre of a posed child).
+  Eigen::Vector3d anchor_local = Eigen::Vector3d::Zero();
+  // Labelled markers of the bone (local index, point).
+  std::array<int, kMaxBoneMarkers> fixed_marker{}, fixed_point{};
+  int fixed = 0;
+  // Depth-first search state: the chosen point per slot (-1 none) and the best so far.
+  std::array<int, kMaxBoneMarkers> choice{}, best{};
+  double best_score = 0;
+  int nodes = 0;
+};
+
+struct SkeletonTracker::Impl {
+  TrackerOptions options;
+  std::vector<ActorState> actors;
+  FrameCloud cloud;
+  RigidCliqueSearch search;
+  std::vector<LabelCandidate> label_candidates;
+  std::vector<int> claim_actor, claim_bone;
+  ReachScratch reach;
+  std::vector<int> reach_pool;
+  std::vector<Hypothesis> reach_hypotheses;
+  TrackerSummary summary;
+
+  void Predict(ActorState& a);
+  double Gate(const ActorState& a, int bone) const;
+  void BuildPool(ActorState& a, int actor_index);
+  void Hypotheses(ActorState& a, int actor_index);
+  void ResolveConflicts(bool tracked);
+  bool ExcludeOutOfReach(ActorState& a);
+  void ClaimSelections(int actor_index);
+  void ReleaseClaims(int actor_index);
+  bool PoseFromHypotheses(ActorState& a);
+  void FillIn(ActorState& a, int actor_index);
+  void FitSelected(ActorState& a);
+  void LabelPass();
+  void VerifyLabels(ActorState& a, int actor_index);
+  bool Reacquire(ActorState& a, int actor_index);
+  bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m,
+                 const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& joint);
+  bool ReachRoot(ActorState& a, int actor_index);
+  bool ReachChain(ActorState& a, int actor_index, int bone);
+  void ReachSearchSlots(ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
+                        int chosen);
+  double ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen);
+  bool WithinLimits(ActorState& a, int bone, int marker, int point);
+  void TurnTowards(ActorState& a, int bone, int marker, int point);
+  void Finalize(ActorState& a, int actor_index);
+  void Output(const ActorState& a, ActorFrame* out) const;
+};
+
+// Sets the joint of `bone` so that its world rotation becomes `world_rotation`, given its
+// parent's world pose; rotation vectors stay continuous with `reference`.
+void SetWorldRotation(const model::BoneDef& bone, const Eigen::Isometry3d& world_parent,
+                      const Eigen::Matrix3d& world_rotation, const double* reference,
+                      double* params);
+
+}  // namespace mocap::tracker

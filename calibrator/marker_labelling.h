@@ -38,7 +38,8 @@ struct MarkerLabellingOptions {
   double gate_growth_m = 0.005;
   // Frames a track may coast before its fragment ends.
   int max_coast_frames = 8;
-  // Fragments shorter than this are ghosts or flicker and are discarded.
+  // Fragments shorter than this are ghosts or flicker and are discarded (0.15 s at 120 Hz: a
+  // reflection can follow a body point for a few frames and look like a marker meanwhile).
   int min_fragment_frames = 18;
   // Frames two fragments must share before their distance statistics count.
   int min_overlap_frames = 10;
@@ -85,7 +86,7 @@ struct MarkerLabellingSummary {
   // Fragments out of the frame-to-frame tracker, and how many were too short to keep.
   int fragments = 0;
   int short_fragments = 0;
-  // Joins made by rigid-partner agreement and by continuity.
+  // Joins made by rigid-partner agreement (whole-bone shape matches included) and by continuity.
   int rigidity_joins = 0;
   int continuity_joins = 0;
   // Joined tracks kept as markers, and tracks dropped for covering too little.

@@ -8,12 +8,11 @@ double Mm(double m) { return std::round(m * 1e5) / 100; }  // metres -> mm, 0.01
 double Deg(double rad) { return std::round(rad * 180 / M_PI * 10) / 10; }
 }  // namespace
 
-nlohmann::json SequenceReport(const SkeletonCalibration& c) {
-  const SkeletonCalibrationSummary& s = c.summary;
-  nlohmann::json j;
-  j["source"] = s.source;
-  j["seconds"] = s.seconds;
-  j["score"] = s.score;
+namespace {
+
+// The steps every sequence reaches before it can be refused: labelling and clustering.
+void FirstSteps(const SkeletonCalibrationSummary& s, nlohmann::json* out) {
+  nlohmann::json& j = *out;
   const MarkerLabellingSummary& l = s.labelling;
   j["labelling"] = {{"frames", l.frames},
                     {"points", l.points},
@@ -31,6 +30,17 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
                      {"max_intra_bone_std_mm", Mm(s.clustering.max_intra_std_m)},
                      {"min_inter_bone_std_mm", Mm(s.clustering.min_inter_std_m)},
                      {"rigidity_by_k_mm", rigidity}};
+}
+
+}  // namespace
+
+nlohmann::json SequenceReport(const SkeletonCalibration& c) {
+  const SkeletonCalibrationSummary& s = c.summary;
+  nlohmann::json j;
+  j["source"] = s.source;
+  j["seconds"] = s.seconds;
+  j["score"] = s.score;
+  FirstSteps(s, &j);
   j["joint_cost_mm"] = Mm(s.joint_cost_m);
   j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
   j["rest_frame"] = s.parameters.rest_frame;
@@ -70,7 +80,12 @@ nlohmann::json CalibrationReport(const MultiCalibration& multi,
     if (r.ok()) {
       sequences.push_back(SequenceReport(r.value()));
     } else {
-      sequences.push_back({{"source", sources[i]}, {"error", r.status().message()}});
+      nlohmann::json refused = {{"source", sources[i]}, {"error", r.status().message()}};
+      if (i < multi.refused.size()) {
+        FirstSteps(multi.refused[i], &refused);
+        refused["warnings"] = multi.refused[i].warnings;
+      }
+      sequences.push_back(std::move(refused));
     }
   }
   j["sequences"] = sequences;

@@ -99,8 +99,10 @@ int RunSkeleton(const SkeletonArgs& args) {
     if (!args.quiet)
       std::cerr << "calibrating " << sources[i] << " (" << sequences[i].frame_count()
                 << " frames, " << sequences[i].rate_hz << " Hz)\n";
+    multi.refused.emplace_back();
     multi.results.push_back(CalibrateSkeleton(sequences[i], options, Progress,
-                                              const_cast<SkeletonArgs*>(&args)));
+                                              const_cast<SkeletonArgs*>(&args),
+                                              &multi.refused.back()));
     const auto& r = multi.results.back();
     if (!r.ok()) {
       std::cerr << "  failed: " << r.status().message() << "\n";

@@ -168,8 +168,13 @@ Status CheckDuration(int frames, double rate_hz, const std::string& source,
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               const SkeletonCalibrationOptions& options,
-                                              CalibrationProgress progress, void* context) {
+                                              CalibrationProgress progress, void* context,
+                                              SkeletonCalibrationSummary* refused) {
   const auto started = std::chrono::steady_clock::now();
+  if (refused) {
+    *refused = SkeletonCalibrationSummary{};
+    refused->source = clouds.source;
+  }
   if (Status s = CheckDuration(clouds.frame_count(), clouds.rate_hz, clouds.source, options);
       !s.ok())
     return s;
@@ -178,10 +183,19 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   Report(progress, context, "labelling markers", 0.0);
   MarkerLabellingSummary labelling;
   Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &labelling);
+  if (refused) refused->labelling = labelling;
   if (!labelled.ok()) return labelled.status();
-  Result<SkeletonCalibration> out =
-      CalibrateTrajectories(std::move(labelled.value()), clouds.source, options, progress, context);
-  if (!out.ok()) return out.status();
+  Result<SkeletonCalibration> out = CalibrateTrajectories(
+      std::move(labelled.value()), clouds.source, options, progress, context, refused);
+  if (!out.ok()) {
+    if (refused) {
+      refused->labelling = std::move(labelling);
+      refused->warnings.insert(refused->warnings.begin(), refused->labelling.warnings.begin(),
+                               refused->labelling.warnings.end());
+    }
+    return out.status();
+  }
+  if (refused) *refused = SkeletonCalibrationSummary{};
   out->summary.labelling = std::move(labelling);
   auto& warnings = out->summary.warnings;
   warnings.insert(warnings.begin(), out->summary.labelling.warnings.begin(),
@@ -194,32 +208,38 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
 Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                                                   const std::string& source,
                                                   const SkeletonCalibrationOptions& options,
-                                                  CalibrationProgress progress, void* context) {
+                                                  CalibrationProgress progress, void* context,
+                                                  SkeletonCalibrationSummary* refused) {
   const auto started = std::chrono::steady_clock::now();
   SkeletonCalibration out;
   SkeletonCalibrationSummary& sum = out.summary;
   sum.source = source;
+  // What was found up to a refusal goes to `refused`, for the report.
+  auto refuse = [&](Status status) -> Status {
+    if (refused) *refused = sum;
+    return status;
+  };
   if (Status s = CheckDuration(trajectories.frame_count, trajectories.rate_hz, source, options);
       !s.ok())
-    return s;
+    return refuse(s);
   out.labelled = std::move(trajectories);
   const LabelledSequence& seq = out.labelled;
   const double motion = LargestMotion(seq);
   if (motion < options.min_motion_m)
-    return FailedPrecondition(source + ": no motion (markers moved at most " +
+    return refuse(FailedPrecondition(source + ": no motion (markers moved at most " +
                               std::to_string(motion * 1000) +
-                              " mm): the calibration needs the joints moved through their range");
+                              " mm): the calibration needs the joints moved through their range"));
 
   // Step 2: clustering.
   Report(progress, context, "clustering markers into bones", 0.25);
   const DistanceVariation variation =
       ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
-  if (!clusters.ok()) return clusters.status().WithContext(source);
+  if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
   const int nb = clusters->bone_count();
   if (nb < 2)
-    return FailedPrecondition(source + ": all markers move as one rigid body; no joint "
-                              "can be calibrated");
+    return refuse(FailedPrecondition(source + ": all markers move as one rigid body; no joint "
+                                     "can be calibrated"));
 
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
@@ -256,13 +276,13 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                            std::to_string(options.max_joint_cost_m * 1000) + " mm");
   }
   if (solved.empty())
-    return FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
-                              std::to_string(options.max_joint_cost_m * 1000) + " mm)");
+    return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
+                                     std::to_string(options.max_joint_cost_m * 1000) + " mm)"));
   if (!grown.unattached.empty() && !options.allow_unattached_bones)
-    return FailedPrecondition(source + ": the skeleton's tree does not fit: " +
-                              std::to_string(grown.unattached.size()) + " of " +
-                              std::to_string(bone_count) + " bones join it nowhere (" +
-                              sum.warnings.back() + ")");
+    return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
+                                     std::to_string(grown.unattached.size()) + " of " +
+                                     std::to_string(bone_count) + " bones join it nowhere (" +
+                                     sum.warnings.back() + ")"));
   Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1.
@@ -344,7 +364,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   Result<model::Skeleton> skeleton =
       BuildSkeleton(seq, markers_of_bone, bt, joint_world, parameters, &sum.parameters,
                     &out.model_marker_of);
-  if (!skeleton.ok()) return skeleton.status().WithContext(source);
+  if (!skeleton.ok()) return refuse(skeleton.status().WithContext(source));
   out.skeleton = std::move(skeleton.value());
 
   out.bone_of_marker.assign(seq.marker_count(), -1);
@@ -387,7 +407,9 @@ MultiCalibration CalibrateBest(const std::vector<PointCloudSequence>& sequences,
   MultiCalibration out;
   double best = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < sequences.size(); ++i) {
-    out.results.push_back(CalibrateSkeleton(sequences[i], options, progress, context));
+    out.refused.emplace_back();
+    out.results.push_back(
+        CalibrateSkeleton(sequences[i], options, progress, context, &out.refused.back()));
     const auto& r = out.results.back();
     if (r.ok() && r->summary.score < best) {
       best = r->summary.score;

@@ -90,10 +90,13 @@ struct SkeletonCalibration {
 // Progress callback: a step name and a fraction 0..1 of the whole calibration.
 using CalibrationProgress = void (*)(const std::string& step, double fraction, void* context);
 
+// When the calibration is refused, `refused` (if given) receives the summary of the steps that
+// ran (labelling, clustering, the joints tried, warnings), for the report.
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
                                               const SkeletonCalibrationOptions& options,
                                               CalibrationProgress progress = nullptr,
-                                              void* progress_context = nullptr);
+                                              void* progress_context = nullptr,
+                                              SkeletonCalibrationSummary* refused = nullptr);
 
 // Steps 2-5 from marker trajectories that already have one identity each over the sequence (the
 // output of LabelMarkers, or trusted labels): clustering, structure and joints, parameters,
@@ -102,12 +105,15 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                                                   const std::string& source,
                                                   const SkeletonCalibrationOptions& options,
                                                   CalibrationProgress progress = nullptr,
-                                                  void* progress_context = nullptr);
+                                                  void* progress_context = nullptr,
+                                                  SkeletonCalibrationSummary* refused = nullptr);
 
 // Calibrates every sequence; `chosen` receives the index of the best (or `choose` when >= 0).
 // Failed sequences keep their Status; the call fails only when every sequence failed.
 struct MultiCalibration {
   std::vector<Result<SkeletonCalibration>> results;
+  // Per sequence: what the steps found before a refusal (empty for a calibrated sequence).
+  std::vector<SkeletonCalibrationSummary> refused;
   int chosen = -1;
 };
 MultiCalibration CalibrateBest(const std::vector<PointCloudSequence>& sequences,

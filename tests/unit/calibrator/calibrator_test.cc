@@ -10,6 +10,7 @@
 #include <set>
 
 #include "calibrator/c3d_input.h"
+#include "calibrator/calibration_report.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "tests/util/test_paths.h"
 #include "tests/unit/calibrator/synthetic_gym.h"
@@ -443,6 +444,17 @@ TEST(CalibratorBadInput, TreeThatDoesNotFitIsAnError) {
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
   ASSERT_FALSE(c.ok());
   EXPECT_NE(c.status().message().find("does not fit"), std::string::npos) << c.status().message();
+  // The report of the refused sequence still says what each step found and why.
+  const MultiCalibration multi = CalibrateBest({gym.clouds}, {});
+  ASSERT_EQ(multi.chosen, -1);
+  const nlohmann::json report = CalibrationReport(multi, {"loose.c3d"})["sequences"][0];
+  EXPECT_NE(report["error"].get<std::string>().find("does not fit"), std::string::npos);
+  EXPECT_GT(report["labelling"]["markers"].get<int>(), gym.truth.marker_count() / 2);
+  EXPECT_GE(report["clustering"]["bones"].get<int>(), 2);
+  bool said_where = false;
+  for (const auto& w : report["warnings"])
+    said_where |= w.get<std::string>().find("nowhere") != std::string::npos;
+  EXPECT_TRUE(said_where) << report.dump(1);
   SkeletonCalibrationOptions lenient;
   lenient.allow_unattached_bones = true;
   Result<SkeletonCalibration> partial = CalibrateSkeleton(gym.clouds, lenient);

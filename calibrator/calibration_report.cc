@@ -41,6 +41,7 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["seconds"] = s.seconds;
   j["score"] = s.score;
   FirstSteps(s, &j);
+  j["merged_split_tracks"] = s.merged_split_tracks;
   j["joint_cost_mm"] = Mm(s.joint_cost_m);
   j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
   j["rest_frame"] = s.parameters.rest_frame;

@@ -164,6 +164,56 @@ Status CheckDuration(int frames, double rate_hz, const std::string& source,
                             std::to_string(options.min_duration_s) + " s of motion");
 }
 
+bool SeenTogether(const LabelledSequence& seq, int a, int b) {
+  for (int f = 0; f < seq.frame_count; ++f)
+    if (seq.present(a, f) && seq.present(b, f)) return true;
+  return false;
+}
+
+// A marker the labelling did not follow through an occlusion comes out as two tracks that are
+// never seen together yet sit at one place on their bone. Merges such tracks (the later into the
+// earlier), removes the emptied ones and renumbers `clusters`. Returns the merges made.
+int MergeSplitTracks(double radius_m, LabelledSequence* seq,
+                     std::vector<std::vector<int>>* clusters) {
+  std::vector<char> gone(seq->marker_count(), 0);
+  int merges = 0;
+  for (std::vector<int>& bone : *clusters) {
+    if (bone.size() < 4) continue;  // three others must give the bone a frame
+    const BoneMotion motion = EstimateBoneMotion(*seq, bone);
+    if (!motion.rigid) continue;
+    for (size_t i = 0; i < bone.size(); ++i) {
+      if (gone[bone[i]]) continue;
+      for (size_t j = i + 1; j < bone.size(); ++j) {
+        if (gone[bone[j]] || (motion.shape[i] - motion.shape[j]).norm() > radius_m ||
+            SeenTogether(*seq, bone[i], bone[j]))
+          continue;
+        auto& into = seq->positions[bone[i]];
+        const auto& from = seq->positions[bone[j]];
+        for (int f = 0; f < seq->frame_count; ++f)
+          if (IsPresent(from[f])) into[f] = from[f];
+        gone[bone[j]] = 1;
+        ++merges;
+      }
+    }
+  }
+  if (merges == 0) return 0;
+  std::vector<int> renumbered(seq->marker_count(), -1);
+  std::vector<std::vector<Eigen::Vector3d>> kept;
+  for (int m = 0; m < seq->marker_count(); ++m)
+    if (!gone[m]) {
+      renumbered[m] = static_cast<int>(kept.size());
+      kept.push_back(std::move(seq->positions[m]));
+    }
+  seq->positions = std::move(kept);
+  for (std::vector<int>& bone : *clusters) {
+    std::vector<int> now;
+    for (int m : bone)
+      if (renumbered[m] >= 0) now.push_back(renumbered[m]);
+    bone = std::move(now);
+  }
+  return merges;
+}
+
 }  // namespace
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
@@ -232,7 +282,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
 
   // Step 2: clustering.
   Report(progress, context, "clustering markers into bones", 0.25);
-  const DistanceVariation variation =
+  DistanceVariation variation =
       ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
   if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
@@ -244,6 +294,10 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
+  sum.merged_split_tracks =
+      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
+  if (sum.merged_split_tracks > 0)
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   const double rigid_std = std::max(options.clustering.noise_floor_m,
                                     options.clustering.noise_ratio * sum.clustering.noise_std_m);
   AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);

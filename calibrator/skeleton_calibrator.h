@@ -39,6 +39,10 @@ struct SkeletonCalibrationOptions {
   // A joint between two bones with frames that turns less than this (RMS, radians) is no joint:
   // soft tissue split one bone in two, and they are merged.
   double min_joint_rotation_rad = 0.08;
+  // Two tracks of one bone never seen together whose places on the bone are this close are one
+  // marker the labelling lost through an occlusion, metres (marker sets keep markers several
+  // centimetres apart).
+  double split_track_radius_m = 0.015;
   // Whether a skeleton may leave out bones that join it nowhere (their markers then unused, and
   // warned about); false: that is an error, the tree does not fit the data.
   bool allow_unattached_bones = false;
@@ -71,6 +75,9 @@ struct SkeletonCalibrationSummary {
   double length_inconsistency_m = 0;
   // The score used to choose among sequences (lower is better), millimetres.
   double score = 0;
+  // Tracks found to be one marker seen in turns (never together, one place on their bone) and
+  // merged after clustering.
+  int merged_split_tracks = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;
   double seconds = 0;

@@ -465,6 +465,33 @@ TEST(CalibratorBadInput, TreeThatDoesNotFitIsAnError) {
   EXPECT_TRUE(warned);
 }
 
+// A marker lost through an occlusion that the labelling did not bridge comes as two tracks, never
+// seen together, at one place on its bone: calibration takes them as one marker.
+TEST(CalibratorSplitTracks, OneMarkerSeenInTurnsIsMergedIntoOne) {
+  GymOptions o;
+  o.markers_per_bone = 4;
+  o.dropout_start = 0;
+  const GymSequence gym = MakeGymSequence(o);
+  LabelledSequence tracks;
+  tracks.rate_hz = gym.clouds.rate_hz;
+  tracks.frame_count = gym.clouds.frame_count();
+  tracks.positions.assign(gym.truth.marker_count(),
+                          std::vector<Eigen::Vector3d>(tracks.frame_count, MissingPoint()));
+  for (int f = 0; f < tracks.frame_count; ++f)
+    for (size_t i = 0; i < gym.clouds.frames[f].size(); ++i)
+      if (gym.labels[f][i] >= 0) tracks.positions[gym.labels[f][i]][f] = gym.clouds.frames[f][i];
+  // Marker 5 from the middle on becomes a track of its own.
+  std::vector<Eigen::Vector3d> later(tracks.frame_count, MissingPoint());
+  for (int f = tracks.frame_count / 2; f < tracks.frame_count; ++f)
+    std::swap(later[f], tracks.positions[5][f]);
+  tracks.positions.push_back(std::move(later));
+  Result<SkeletonCalibration> c = CalibrateTrajectories(tracks, "split", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->summary.merged_split_tracks, 1);
+  EXPECT_EQ(c->skeleton.marker_count(), gym.truth.marker_count());
+  EXPECT_EQ(c->labelled.marker_count(), gym.truth.marker_count());
+}
+
 TEST(CalibratorBadInput, TooFewFramesIsAnError) {
   GymOptions o;
   o.seconds = 0.5;

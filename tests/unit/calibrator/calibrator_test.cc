@@ -472,14 +472,7 @@ TEST(CalibratorSplitTracks, OneMarkerSeenInTurnsIsMergedIntoOne) {
   o.markers_per_bone = 4;
   o.dropout_start = 0;
   const GymSequence gym = MakeGymSequence(o);
-  LabelledSequence tracks;
-  tracks.rate_hz = gym.clouds.rate_hz;
-  tracks.frame_count = gym.clouds.frame_count();
-  tracks.positions.assign(gym.truth.marker_count(),
-                          std::vector<Eigen::Vector3d>(tracks.frame_count, MissingPoint()));
-  for (int f = 0; f < tracks.frame_count; ++f)
-    for (size_t i = 0; i < gym.clouds.frames[f].size(); ++i)
-      if (gym.labels[f][i] >= 0) tracks.positions[gym.labels[f][i]][f] = gym.clouds.frames[f][i];
+  LabelledSequence tracks = TruthTrajectories(gym);
   // Marker 5 from the middle on becomes a track of its own.
   std::vector<Eigen::Vector3d> later(tracks.frame_count, MissingPoint());
   for (int f = tracks.frame_count / 2; f < tracks.frame_count; ++f)

@@ -16,7 +16,7 @@ TEST(CalibratorLive, CalibratesTheGymMotionRecordedFromTheBus) {
   // recording asks for 12 s and ends when the studio falls silent. Seed 2 is a take the
   // calibrator also calibrates from its file (`mocap-sim gym --seed 2 --out DIR`); the accuracy
   // of calibration is measured on files, where the truth is at hand.
-  const std::string bus = FreeLoopbackEndpoint();
+  const std::string bus = UnusedEndpoint();
   const std::filesystem::path dir = ScratchDir() / "calibrator_live";
   std::filesystem::create_directories(dir);
   ChildProcess calibrator(Binary("mocap-calibrator"),
@@ -51,7 +51,7 @@ TEST(CalibratorLive, CalibratesTheGymMotionRecordedFromTheBus) {
 }
 
 TEST(CalibratorLive, NamesTheEndpointWhenNothingIsPublished) {
-  const std::string nobody = FreeLoopbackEndpoint();
+  const std::string nobody = UnusedEndpoint();
   const RunResult r = mocap::testing::Run(Binary("mocap-calibrator"),
                           {"skeleton", "--live", nobody, "--seconds", "1", "-o",
                            (ScratchDir() / "never.skeleton.json").string()},

@@ -20,6 +20,13 @@ struct LiveService {
   std::string control;  // control endpoint as bound
 };
 
+// The endpoint a service logged as "<what> bound to ENDPOINT", "" when it did not.
+inline std::string BoundEndpoint(const std::string& log, const std::string& what) {
+  std::smatch m;
+  if (std::regex_search(log, m, std::regex(what + R"( bound to (\S+))"))) return m[1];
+  return "";
+}
+
 // Starts the test service with `args` after ephemeral bus and control endpoints, and waits until
 // it has logged both. On failure `bus` is empty and the test has failed.
 inline LiveService StartTestService(std::vector<std::string> args = {}) {
@@ -32,15 +39,15 @@ inline LiveService StartTestService(std::vector<std::string> args = {}) {
     return live;
   }
   const std::string log = live.process->Stderr();
-  std::smatch m;
-  if (std::regex_search(log, m, std::regex(R"(bus publisher bound to (\S+))"))) live.bus = m[1];
-  if (std::regex_search(log, m, std::regex(R"(control socket bound to (\S+))"))) live.control = m[1];
+  live.bus = BoundEndpoint(log, "bus publisher");
+  live.control = BoundEndpoint(log, "control socket");
   EXPECT_FALSE(live.bus.empty()) << log;
   EXPECT_FALSE(live.control.empty()) << log;
   return live;
 }
 
-// A tcp endpoint on loopback where nothing listens (bound once, then closed).
+// A tcp endpoint on loopback where nothing listens (bound once, then closed): for a process that
+// never answers, or that others connect to before it starts.
 inline std::string UnusedEndpoint() {
   mocap::runtime::PublishSocket::Options options;
   auto probe = mocap::runtime::PublishSocket::Bind(options);

@@ -76,7 +76,7 @@ TEST(TrackerLive, LiveGivesTheBatchLabelsAndJointsFrameByFrame) {
   }
 
   // Live: the tracker listens where the player will bind; the test listens to the tracker.
-  const std::string markers_endpoint = FreeLoopbackEndpoint();
+  const std::string markers_endpoint = UnusedEndpoint();
   std::vector<std::string> live_args = SkeletonArgs(skeletons);
   live_args.insert(live_args.end(), {"--bus-sub", markers_endpoint, "--bus-pub", "tcp://127.0.0.1:*",
                                      "--control", "none", "--status-interval", "0.2"});

@@ -9,13 +9,13 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "mocap/v1/status.pb.h"
 #include "services/runtime/bus.h"
+#include "tests/integration/runtime_test_support.h"
 #include "tests/util/child_process.h"
 #include "tests/util/test_paths.h"
 
@@ -38,18 +38,9 @@ inline StartedService StartService(const std::string& binary, const std::vector<
     return s;
   }
   const std::string log = s.process->Stderr() + s.process->Stdout();
-  std::smatch m;
-  if (std::regex_search(log, m, std::regex(R"(bus publisher bound to (\S+))"))) s.bus = m[1];
+  s.bus = BoundEndpoint(log, "bus publisher");
   EXPECT_FALSE(s.bus.empty()) << log;
   return s;
-}
-
-// A tcp endpoint on loopback where nothing listens now (bound once, then closed), for a process
-// that others must connect to before it starts.
-inline std::string FreeLoopbackEndpoint() {
-  runtime::PublishSocket::Options options;
-  auto probe = runtime::PublishSocket::Bind(options);
-  return probe.ok() ? probe.value()->endpoints().front() : "tcp://127.0.0.1:1";
 }
 
 // Waits for the heartbeat of `service` on `subscriber`: once it arrives, every subscription this

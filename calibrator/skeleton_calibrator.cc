@@ -233,8 +233,10 @@ Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
   Report(progress, context, "labelling markers", 0.0);
   MarkerLabellingSummary labelling;
   Result<LabelledSequence> labelled = LabelMarkers(clouds, options.labelling, &labelling);
-  if (refused) refused->labelling = labelling;
-  if (!labelled.ok()) return labelled.status();
+  if (!labelled.ok()) {
+    if (refused) refused->labelling = std::move(labelling);
+    return labelled.status();
+  }
   Result<SkeletonCalibration> out = CalibrateTrajectories(
       std::move(labelled.value()), clouds.source, options, progress, context, refused);
   if (!out.ok()) {

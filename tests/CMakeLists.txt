@@ -1,6 +1,5 @@
 add_subdirectory(util)
-# The format fuzzers' regression test (and, with -DMOCAP_FUZZ=ON under clang, the fuzzers). Added
-# before the unit tests: tests/unit/formats adds it itself only when nobody has.
+# The format fuzzers' regression test (and, with -DMOCAP_FUZZ=ON under clang, the fuzzers).
 add_subdirectory(fuzz)
 # Each module's unit tests live in tests/unit/<module> (found by globbing, so a new module's
 # directory needs no entry here); integration tests start real processes, e2e tests run the

@@ -6,9 +6,3 @@ mocap_add_test(NAME formats_mocap_c3d_tool_test SOURCES mocap_c3d_tool_test.cc
 add_dependencies(formats_mocap_c3d_tool_test mocap-c3d)
 mocap_add_test(NAME formats_trc_test SOURCES trc_test.cc LIBS mocap_formats)
 mocap_add_test(NAME formats_bvh_test SOURCES bvh_test.cc LIBS mocap_formats)
-
-# tests/fuzz (fuzz targets and their regression test) is not among the directories
-# tests/CMakeLists.txt lists; it is added from here until it is.
-if(NOT TARGET mocap_fuzz_entries)
-  add_subdirectory(${CMAKE_SOURCE_DIR}/tests/fuzz ${CMAKE_BINARY_DIR}/tests/fuzz)
-endif()

@@ -24,12 +24,17 @@ void FirstSteps(const SkeletonCalibrationSummary& s, nlohmann::json* out) {
                     {"markers", l.markers},
                     {"dropped_tracks", l.dropped_tracks},
                     {"labelled_point_fraction", l.labelled_point_fraction}};
-  nlohmann::json rigidity = nlohmann::json::array();
+  nlohmann::json rigidity = nlohmann::json::array(), merges = nlohmann::json::array();
   for (double r : s.clustering.rigidity_by_k) rigidity.push_back(Mm(r));
+  for (double r : s.clustering.merge_fits_m) merges.push_back(Mm(r));
   j["clustering"] = {{"bones", s.clustering.bones},
                      {"max_intra_bone_std_mm", Mm(s.clustering.max_intra_std_m)},
                      {"min_inter_bone_std_mm", Mm(s.clustering.min_inter_std_m)},
-                     {"rigidity_by_k_mm", rigidity}};
+                     {"rigidity_by_k_mm", rigidity},
+                     {"noise_std_mm", Mm(s.clustering.noise_std_m)},
+                     {"clusters_before_soft_tissue_merge", s.clustering.bones_before_merge},
+                     {"one_bone_fit_mm", Mm(s.clustering.one_bone_fit_m)},
+                     {"soft_tissue_merge_fits_mm", merges}};
 }
 
 }  // namespace

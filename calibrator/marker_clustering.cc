@@ -6,6 +6,8 @@
 #include <numeric>
 #include <random>
 
+#include "calibrator/bone_motion.h"
+
 namespace mocap::calibrator {
 
 DistanceVariation ComputeDistanceVariation(const LabelledSequence& sequence,
@@ -336,6 +338,115 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
                            std::to_string(sum.min_inter_std_m * 1000) +
                            " mm std (a joint that barely moved?)");
   return out;
+}
+
+namespace {
+
+// Frames (of the evenly spread ones) a marker must be fitted in for its residual to count.
+constexpr int kMinFitFrames = 20;
+
+// Every `stride`-th frame of the sequence: the rigid fits of the merge need the spread of poses,
+// not every frame.
+LabelledSequence EvenlySpreadFrames(const LabelledSequence& s, int want) {
+  const int stride = std::max(1, s.frame_count / std::max(1, want));
+  LabelledSequence out;
+  out.rate_hz = s.rate_hz / stride;
+  out.positions.resize(s.marker_count());
+  for (int f = 0; f < s.frame_count; f += stride) {
+    for (int m = 0; m < s.marker_count(); ++m) out.positions[m].push_back(s.positions[m][f]);
+    ++out.frame_count;
+  }
+  return out;
+}
+
+// The largest per-marker RMS residual of a rigid fit of the markers, metres; +inf when they
+// define no frame. The worst marker, not the mean: a hand marker that moves about the wrist
+// stands out against four forearm markers that fit, as a bone must hold no marker that moves.
+double RigidFit(const LabelledSequence& s, const std::vector<int>& markers) {
+  if (markers.size() == 2) {
+    // Two markers have no frame: the spread of their distance stands for the residual.
+    double sum = 0, sq = 0;
+    int n = 0;
+    for (int f = 0; f < s.frame_count; ++f)
+      if (s.present(markers[0], f) && s.present(markers[1], f)) {
+        const double d = (s.positions[markers[0]][f] - s.positions[markers[1]][f]).norm();
+        sum += d;
+        sq += d * d;
+        ++n;
+      }
+    if (n < kMinFitFrames) return std::numeric_limits<double>::infinity();
+    return std::sqrt(std::max(0.0, sq / n - (sum / n) * (sum / n)));
+  }
+  if (markers.size() < 3) return std::numeric_limits<double>::infinity();
+  const BoneMotion motion = EstimateBoneMotion(s, markers);
+  if (!motion.rigid) return std::numeric_limits<double>::infinity();
+  double worst = 0;
+  for (size_t i = 0; i < markers.size(); ++i) {
+    double sq = 0;
+    int n = 0;
+    for (int f = 0; f < s.frame_count; ++f)
+      if (motion.valid[f] && s.present(markers[i], f)) {
+        sq += (motion.world_from_local[f] * motion.shape[i] - s.positions[markers[i]][f])
+                  .squaredNorm();
+        ++n;
+      }
+    // A track seen in a handful of frames (a ghost) fits anything: it is no evidence.
+    if (n < kMinFitFrames) return std::numeric_limits<double>::infinity();
+    worst = std::max(worst, std::sqrt(sq / n));
+  }
+  return worst;
+}
+
+}  // namespace
+
+int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
+                          std::vector<std::vector<int>>* bones, MarkerClusteringSummary* summary) {
+  MarkerClusteringSummary local;
+  MarkerClusteringSummary& sum = summary ? *summary : local;
+  sum.bones_before_merge = static_cast<int>(bones->size());
+  sum.merge_fits_m.clear();
+  const LabelledSequence s = EvenlySpreadFrames(sequence, options.union_fit_frames);
+  // The recording's own one-bone residual: what soft tissue and noise leave on a rigid cluster.
+  std::vector<double> own;
+  for (const auto& b : *bones)
+    if (const double fit = RigidFit(s, b); std::isfinite(fit)) own.push_back(fit);
+  if (own.empty()) return 0;
+  std::nth_element(own.begin(), own.begin() + own.size() / 2, own.end());
+  sum.one_bone_fit_m = std::max(own[own.size() / 2], options.noise_floor_m / 2);
+  const double limit = options.union_fit_ratio * sum.one_bone_fit_m;
+  auto united = [&](size_t a, size_t b) {
+    std::vector<int> u = (*bones)[a];
+    u.insert(u.end(), (*bones)[b].begin(), (*bones)[b].end());
+    return u;
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<std::vector<double>> fit(bones->size(), std::vector<double>(bones->size(), inf));
+  for (size_t a = 0; a < bones->size(); ++a)
+    for (size_t b = a + 1; b < bones->size(); ++b) fit[a][b] = RigidFit(s, united(a, b));
+  int merges = 0;
+  for (;;) {
+    size_t ba = 0, bb = 0;
+    double best = inf;
+    for (size_t a = 0; a < bones->size(); ++a)
+      for (size_t b = a + 1; b < bones->size(); ++b)
+        if (fit[a][b] < best) {
+          best = fit[a][b];
+          ba = a;
+          bb = b;
+        }
+    if (!(best <= limit)) break;
+    (*bones)[ba] = united(ba, bb);
+    std::sort((*bones)[ba].begin(), (*bones)[ba].end());
+    bones->erase(bones->begin() + bb);
+    fit.erase(fit.begin() + bb);
+    for (auto& row : fit) row.erase(row.begin() + bb);
+    for (size_t c = 0; c < bones->size(); ++c)
+      if (c != ba) fit[std::min(c, ba)][std::max(c, ba)] = RigidFit(s, united(ba, c));
+    sum.merge_fits_m.push_back(best);
+    ++merges;
+  }
+  sum.bones = static_cast<int>(bones->size());
+  return merges;
 }
 
 }  // namespace mocap::calibrator

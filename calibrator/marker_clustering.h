@@ -53,6 +53,14 @@ struct MarkerClusteringOptions {
   double noise_ratio = 1.6;
   // A drop in rigidity must be at least this ratio to mark the true k.
   double min_rigidity_drop = 1.6;
+  // Soft-tissue merge (MergeSoftTissueSplits): two clusters are one bone when a rigid fit of their
+  // union leaves a residual at most this many times the recording's own one-bone residual (the
+  // median fit residual of its clusters of three or more markers). A joint that moves through
+  // its range leaves residuals of centimetres; skin sliding and a bending trunk a few millimetres
+  // more than a bone's own.
+  double union_fit_ratio = 2.0;
+  // Frames (evenly spread over the sequence) on which those rigid fits are made.
+  int union_fit_frames = 600;
   // k-means++ restarts per k; the lowest inertia wins.
   int restarts = 16;
   // Seed of the pseudo-random seeding (runs are reproducible).
@@ -70,6 +78,11 @@ struct MarkerClusteringSummary {
   double noise_std_m = 0;
   // The scale of the embedding, metres.
   double embedding_scale_m = 0;
+  // The soft-tissue merge: clusters before it, the one-bone residual it compares with (metres)
+  // and the residual of each merge made, in order (metres).
+  int bones_before_merge = 0;
+  double one_bone_fit_m = 0;
+  std::vector<double> merge_fits_m;
   std::vector<std::string> warnings;
 };
 
@@ -83,6 +96,16 @@ struct MarkerClusters {
 Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
                                       const MarkerClusteringOptions& options,
                                       MarkerClusteringSummary* summary);
+
+// Real soft tissue makes the markers of one bone look less rigid than sensor noise alone, and a
+// rigidity threshold taken at the data's noise level then splits a trunk or a shank into pieces.
+// This undoes such splits with a model that does not depend on a cluster's spatial size: clusters
+// are merged, the best-fitting pair first, while a rigid fit of the union leaves at most
+// `union_fit_ratio` times the residual of the recording's own rigid clusters. Returns the merges
+// made; `summary` (if given) receives the figures.
+int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
+                          std::vector<std::vector<int>>* markers_of_bone,
+                          MarkerClusteringSummary* summary);
 
 // k-means++ (seeding by D^2 sampling, then Lloyd iterations) of the rows of `points`; the best of
 // `restarts` runs by inertia. Returns the cluster of every row.

@@ -74,7 +74,9 @@ void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
       int best_bone = -1, best_marker = -1;
       double best = rigid_std;
       for (size_t c = 0; c < bones->size(); ++c) {
-        if (c == x || (*bones)[c].size() < 2) continue;
+        // A bone of three markers keeps its frame: a marker is taken from a bone of two (then
+        // left with one) or of four and more.
+        if (c == x || (*bones)[c].size() < 2 || (*bones)[c].size() == 3) continue;
         for (int m : (*bones)[c])
           if (!moved[m] && stddev(single, m) <= best) {
             best = stddev(single, m);
@@ -296,18 +298,23 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
+  const double rigid_std = std::max(options.clustering.noise_floor_m,
+                                    options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);
+  MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
   sum.merged_split_tracks =
       MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
   if (sum.merged_split_tracks > 0)
     variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-  const double rigid_std = std::max(options.clustering.noise_floor_m,
-                                    options.clustering.noise_ratio * sum.clustering.noise_std_m);
-  AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);
   GrownStructure grown;
-  for (int round = 0; round < 3; ++round) {
+  // The last structure grown is the one of the final bones: a round that changes them grows
+  // again (indices into `grown` are indices into `clustered`).
+  constexpr int kRounds = 3;
+  for (int round = 0;; ++round) {
     std::vector<BoneMotion> bones;
     for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
     grown = GrowStructure(seq, bones, options.joints, options.max_joint_cost_m);
+    if (round == kRounds) break;
     // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
     // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
     if (MergeStillJoints(grown, options.min_joint_rotation_rad, &clustered)) continue;
@@ -325,11 +332,17 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     double cheapest = std::numeric_limits<double>::infinity();
     for (int a = 0; a < bone_count; ++a)
       if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
+    // An infinite cost is no solver failure: no joint with a bone of the tree is possible (its
+    // centre would lie more than an arm's length from the markers, or the bones share too few
+    // frames), typically because the bone that would carry it stayed out itself.
+    const std::string why =
+        std::isfinite(cheapest)
+            ? "its cheapest joint costs " + std::to_string(cheapest * 1000) + " mm, more than " +
+                  std::to_string(options.max_joint_cost_m * 1000) + " mm"
+            : "no bone of the tree can carry it (every joint centre fitted lies out of reach of "
+              "its markers, or they share too few frames)";
     sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
-                           " markers (labelled" + markers +
-                           ") joins the skeleton nowhere: its cheapest joint costs " +
-                           std::to_string(cheapest * 1000) + " mm, more than " +
-                           std::to_string(options.max_joint_cost_m * 1000) + " mm");
+                           " markers (labelled" + markers + ") joins the skeleton nowhere: " + why);
   }
   if (solved.empty())
     return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +

@@ -1,0 +1,266 @@
+// Skeleton calibration on real recordings (CMU, PROVENANCE.md of the data directory): subject 01's
+// jumping trial 01_01 against the skeleton Vicon fitted to that subject (01.asf), and subject 85's
+// 85_12, from which the tracker's real-data test calibrates the actor it then tracks in 85_02.
+//
+// Two routes. From the file's own labels (LabelledFromFile) the steps after labelling (clustering,
+// structure and joints, parameters, naming) are measured on their own: trusting the labels is
+// legitimate for testing those steps, and only for that; the calibrator itself never sees labels.
+// From shuffled point clouds (the order of the points changed in every frame) the whole pipeline
+// runs as a user would run it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <iostream>
+#include <map>
+#include <random>
+#include <set>
+
+#include "calibrator/c3d_input.h"
+#include "calibrator/calibration_report.h"
+#include "calibrator/skeleton_calibrator.h"
+#include "services/formats/c3d.h"
+#include "tests/util/test_paths.h"
+
+namespace mocap::calibrator {
+namespace {
+
+// The file's trajectories with the identities its labels give (testing steps 2-5 only).
+struct LabelledFile {
+  LabelledSequence sequence;
+  std::vector<std::string> labels;  // per marker, without a "Subject:" prefix
+};
+
+Result<LabelledFile> LabelledFromFile(const std::filesystem::path& path) {
+  formats::C3dReadOptions options;
+  options.read_analog = false;
+  Result<formats::C3dFile> file = formats::ReadC3d(path, options);
+  if (!file.ok()) return file.status();
+  const formats::C3dFile& c3d = file.value();
+  LabelledFile out;
+  out.sequence.rate_hz = c3d.point_rate_hz > 0 ? c3d.point_rate_hz : 120.0;
+  out.sequence.frame_count = c3d.frame_count;
+  for (int i = 0; i < c3d.point_count; ++i) {
+    std::string label = i < static_cast<int>(c3d.labels.size()) ? c3d.labels[i] : "";
+    if (const auto colon = label.find(':'); colon != std::string::npos)
+      label = label.substr(colon + 1);
+    std::vector<Eigen::Vector3d> trajectory(c3d.frame_count, MissingPoint());
+    for (int f = 0; f < c3d.frame_count; ++f)
+      if (c3d.IsValid(f, i)) trajectory[f] = c3d.PositionMetres(f, i);
+    out.labels.push_back(label);
+    out.sequence.positions.push_back(std::move(trajectory));
+  }
+  return out;
+}
+
+// The file's clouds with the points of every frame in a new pseudo-random order.
+Result<PointCloudSequence> ShuffledClouds(const std::filesystem::path& path, uint64_t seed) {
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  if (!clouds.ok()) return clouds;
+  std::mt19937_64 rng(seed);
+  for (auto& frame : clouds->frames) std::shuffle(frame.begin(), frame.end(), rng);
+  return clouds;
+}
+
+// Joint-to-joint length of a named bone: the distance from its joint to its (first) child's.
+double BoneLength(const model::Skeleton& s, const std::string& name) {
+  for (const auto& b : s.bones())
+    if (b.parent >= 0 && s.bone(b.parent).name == name) return b.rest_offset.norm();
+  return 0;
+}
+
+// The tree with, per bone, the labels of its markers (from the labelled route).
+std::string TreeWithLabels(const SkeletonCalibration& c, const std::vector<std::string>& labels) {
+  std::string t;
+  const model::Skeleton& s = c.skeleton;
+  for (int b = 0; b < s.bone_count(); ++b) {
+    t += s.bone(b).name + " <- " + (s.bone(b).parent >= 0 ? s.bone(s.bone(b).parent).name : "-") +
+         " [";
+    for (int m = 0; m < static_cast<int>(c.bone_of_marker.size()); ++m)
+      if (c.bone_of_marker[m] == b) t += " " + (m < static_cast<int>(labels.size()) ? labels[m] : "?");
+    t += " ]\n";
+  }
+  return t;
+}
+
+void PrintSummary(const SkeletonCalibration& c) {
+  const MarkerClusteringSummary& k = c.summary.clustering;
+  std::cout << "clustering: " << k.bones_before_merge << " clusters, one-bone fit "
+            << k.one_bone_fit_m * 1000 << " mm, merges (mm):";
+  for (double f : k.merge_fits_m) std::cout << " " << f * 1000;
+  std::cout << " -> " << k.bones << "\n";
+  std::cout << c.skeleton.bone_count() << " bones, " << c.skeleton.marker_count()
+            << " markers, joint cost " << c.summary.joint_cost_m * 1000 << " mm, "
+            << c.summary.seconds << " s\n";
+  for (const auto& b : c.summary.parameters.bones)
+    std::cout << "  " << b.name << ": " << b.markers << " markers, length " << b.length_m * 1000
+              << " mm, motion " << b.motion_rad * 180 / M_PI << " deg\n";
+  for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
+}
+
+// 01.asf (PROVENANCE.md: metres = length / 0.45 * 0.0254). An ASF bone runs from its joint to
+// its child's joint, as BoneLength measures: femur hip-knee (UpperLeg), tibia knee-ankle
+// (LowerLeg), humerus shoulder-elbow (UpperArm), radius elbow-wrist (LowerArm).
+const std::map<std::string, double>& Cmu01LongBones() {
+  static const std::map<std::string, double> asf = {
+      {"LeftUpperLeg", 7.1578},  {"LeftLowerLeg", 7.49137}, {"RightUpperLeg", 7.43386},
+      {"RightLowerLeg", 7.50908}, {"LeftUpperArm", 4.983},   {"LeftLowerArm", 3.48356},
+      {"RightUpperArm", 5.2419},  {"RightLowerArm", 3.44417}};
+  return asf;
+}
+
+void ExpectLongBonesMatchTheAsf(const model::Skeleton& s) {
+  for (const auto& [bone, asf] : Cmu01LongBones()) {
+    const double expected = asf / 0.45 * 0.0254;
+    const double mine = BoneLength(s, bone);
+    std::cout << bone << ": " << mine * 1000 << " mm, 01.asf " << expected * 1000 << " mm ("
+              << (mine / expected - 1) * 100 << " %)\n";
+    EXPECT_NEAR(mine, expected, 0.05 * expected) << bone;
+  }
+}
+
+// Clustering and the soft-tissue merge from the file's identities, against what the 41-marker
+// set puts on one bone: markers of one rigid body stay together, markers across a joint that
+// moves stay apart. `together` and `apart` name markers by label.
+void ExpectBonesOfTheMarkerSet(const LabelledFile& file,
+                               const std::vector<std::vector<std::string>>& together,
+                               const std::vector<std::pair<std::string, std::string>>& apart) {
+  MarkerClusteringSummary summary;
+  Result<MarkerClusters> clusters =
+      ClusterMarkers(ComputeDistanceVariation(file.sequence, 30), {}, &summary);
+  ASSERT_TRUE(clusters.ok()) << clusters.status().message();
+  std::vector<std::vector<int>> bones = clusters->markers_of_bone;
+  MergeSoftTissueSplits(file.sequence, {}, &bones, &summary);
+  std::map<std::string, int> bone_of;
+  std::string text;
+  for (size_t b = 0; b < bones.size(); ++b) {
+    text += " {";
+    for (int m : bones[b]) {
+      bone_of[file.labels[m]] = static_cast<int>(b);
+      text += " " + file.labels[m];
+    }
+    text += " }";
+  }
+  std::cout << summary.bones_before_merge << " clusters, one-bone fit "
+            << summary.one_bone_fit_m * 1000 << " mm, merges (mm):";
+  for (double f : summary.merge_fits_m) std::cout << " " << f * 1000;
+  std::cout << "\n" << bones.size() << " bones:" << text << "\n";
+  for (const auto& group : together)
+    for (const auto& label : group) EXPECT_EQ(bone_of.at(label), bone_of.at(group[0])) << label;
+  for (const auto& [a, b] : apart) EXPECT_NE(bone_of.at(a), bone_of.at(b)) << a << " " << b;
+}
+
+const std::vector<std::pair<std::string, std::string>>& AcrossJoints() {
+  static const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"LFWT", "LTHI"}, {"RFWT", "RTHI"}, {"LTHI", "LSHN"}, {"RTHI", "RSHN"}, {"LSHN", "LTOE"},
+      {"RSHN", "RTOE"}, {"C7", "LFHD"},   {"CLAV", "LUPA"}, {"CLAV", "RUPA"}, {"LUPA", "LFRM"},
+      {"RUPA", "RFRM"}, {"LFWT", "STRN"}, {"LWRA", "RWRA"}, {"LANK", "RANK"}, {"LTHI", "RTHI"}};
+  return pairs;
+}
+
+// The trunk's markers (a spine that bends, soft tissue) and the shank's are each one bone after
+// the soft-tissue merge, while every joint of the legs and arms keeps its two bones apart.
+TEST(CalibratorRealLabelled, Cmu8512SoftTissueMergeKeepsJointsApart) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  ExpectBonesOfTheMarkerSet(file.value(),
+                            {{"LFWT", "RFWT", "LBWT", "RBWT"},
+                             {"CLAV", "STRN", "C7", "T10"},
+                             {"LFHD", "RFHD", "LBHD", "RBHD"},
+                             {"LFRM", "LWRA", "LWRB"},
+                             {"RFRM", "RWRA", "RWRB"}},
+                            AcrossJoints());
+}
+
+// 01_01 jumps with both legs together and hardly bends its arms: the same joints stay apart, and
+// the ghost track RBAC-1 (8 frames) joins no bone.
+TEST(CalibratorRealLabelled, Cmu0101SoftTissueMergeKeepsJointsApart) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  std::vector<std::pair<std::string, std::string>> apart = AcrossJoints();
+  for (const char* m : {"LFWT", "STRN", "LFHD", "LFRM", "LTHI"}) apart.push_back({"RBAC-1", m});
+  ExpectBonesOfTheMarkerSet(file.value(),
+                            {{"LFRM", "LWRA", "LWRB"}, {"RFRM", "RWRA", "RWRB"}}, apart);
+}
+
+// Not met: steps 2-5 from the file's labels (so labelling plays no part). 85_12 is refused:
+// after the soft-tissue merge (21 clusters -> 17: trunk CLAV STRN C7 T10 one bone, RBAC RSHO
+// another, LSHN LANK LHEE, RANK RHEE RMT5 RTOE) the structure search chains bones through
+// two-marker bones whose Kirk joints fit at 10-15 mm (the pelvis' child {LTHI LKNE} takes the
+// back {RBAC RSHO} at 14.5 mm), and 6 of 17 bones join it nowhere (cheapest joints 29-134 mm
+// against the 25 mm limit): 11 bones, 27 markers with allow_unattached_bones.
+TEST(CalibratorRealLabelled, DISABLED_Cmu8512FromFileLabels) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "85_12.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  std::cout << TreeWithLabels(c.value(), file->labels);
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+  EXPECT_TRUE(c->summary.naming.matched);
+}
+
+// Not met: 01_01 from the file's labels gives 17 bones with 42 markers but a tree rooted on the
+// right shank with the pelvis, both feet, the trunk and the forearms as its children (the jump
+// moves the legs together and barely bends the elbows; joint cost 2.0 mm): not named.
+TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  std::cout << TreeWithLabels(c.value(), file->labels);
+  EXPECT_TRUE(c->summary.naming.matched);
+  ExpectLongBonesMatchTheAsf(c->skeleton);
+}
+
+// Not met yet (see the figures in the final comment of this file).
+TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  EXPECT_TRUE(c->summary.naming.matched);
+  ExpectLongBonesMatchTheAsf(c->skeleton);
+}
+
+// Whatever the calibration makes of a real recording, it is never a silent bad skeleton: it
+// either fails naming the file, or every shortcoming is in the warnings.
+TEST(CalibratorReal, Cmu8512IsCalibratedOrRefusedLoudly) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 8512);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  if (!c.ok()) {
+    EXPECT_NE(c.status().message().find("85_12.c3d"), std::string::npos) << c.status().message();
+    EXPECT_NE(c.status().message().find("does not fit"), std::string::npos)
+        << c.status().message();
+    return;
+  }
+  if (!c->summary.naming.matched) {
+    EXPECT_FALSE(c->summary.warnings.empty());
+  }
+  EXPECT_TRUE(c->summary.unused_markers.empty() || !c->summary.warnings.empty());
+}
+
+// Not met yet.
+TEST(CalibratorReal, DISABLED_Cmu8512GivesA41MarkerHumanoid) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 8512);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+  EXPECT_TRUE(c->summary.naming.matched);
+  EXPECT_GE(c->skeleton.FindBone("Hips"), 0);
+}
+
+}  // namespace
+}  // namespace mocap::calibrator
+

@@ -363,20 +363,6 @@ LabelledSequence EvenlySpreadFrames(const LabelledSequence& s, int want) {
 // define no frame. The worst marker, not the mean: a hand marker that moves about the wrist
 // stands out against four forearm markers that fit, as a bone must hold no marker that moves.
 double RigidFit(const LabelledSequence& s, const std::vector<int>& markers) {
-  if (markers.size() == 2) {
-    // Two markers have no frame: the spread of their distance stands for the residual.
-    double sum = 0, sq = 0;
-    int n = 0;
-    for (int f = 0; f < s.frame_count; ++f)
-      if (s.present(markers[0], f) && s.present(markers[1], f)) {
-        const double d = (s.positions[markers[0]][f] - s.positions[markers[1]][f]).norm();
-        sum += d;
-        sq += d * d;
-        ++n;
-      }
-    if (n < kMinFitFrames) return std::numeric_limits<double>::infinity();
-    return std::sqrt(std::max(0.0, sq / n - (sum / n) * (sum / n)));
-  }
   if (markers.size() < 3) return std::numeric_limits<double>::infinity();
   const BoneMotion motion = EstimateBoneMotion(s, markers);
   if (!motion.rigid) return std::numeric_limits<double>::infinity();
@@ -394,7 +380,11 @@ double RigidFit(const LabelledSequence& s, const std::vector<int>& markers) {
     if (n < kMinFitFrames) return std::numeric_limits<double>::infinity();
     worst = std::max(worst, std::sqrt(sq / n));
   }
-  return worst;
+  // The fit spends six degrees of freedom on the 3n coordinates of a frame, which makes the
+  // residuals of few markers look small (three markers keep a third of their deviation): the
+  // unbiased scale lets a union of three be compared with a bone of five.
+  const double coordinates = 3.0 * static_cast<double>(markers.size());
+  return worst * std::sqrt(coordinates / (coordinates - 6));
 }
 
 }  // namespace

@@ -58,7 +58,7 @@ struct MarkerClusteringOptions {
   // median fit residual of its clusters of three or more markers). A joint that moves through
   // its range leaves residuals of centimetres; skin sliding and a bending trunk a few millimetres
   // more than a bone's own.
-  double union_fit_ratio = 2.0;
+  double union_fit_ratio = 1.75;
   // Frames (evenly spread over the sequence) on which those rigid fits are made.
   int union_fit_frames = 600;
   // k-means++ restarts per k; the lowest inertia wins.

@@ -216,6 +216,63 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq,
   return merges;
 }
 
+// A marker that the clustering left as a bone of its own and the structure hung somewhere as a
+// leaf (a shoulder marker sliding on the trunk) can keep a humanoid from matching the template:
+// no template bone takes a second child there. When the template matches without that leaf,
+// its marker goes to the bone it is most rigid with (the smallest worst distance std to that
+// bone's markers) and the leaf's joint is dropped. One leaf at a time, while that helps.
+template <typename Build, typename Kept>
+void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
+                          std::vector<char>* keep, std::vector<std::vector<int>>* clustered,
+                          std::vector<JointEstimate>* solved, Kept* kept, TemplateMatch* naming,
+                          std::vector<std::string>* warnings) {
+  const int bones = static_cast<int>(clustered->size());
+  for (int b = 0; b < bones; ++b) {
+    if (!(*keep)[b] || (*clustered)[b].size() != 1) continue;
+    int joint = -1, uses = 0;
+    for (size_t j = 0; j < solved->size(); ++j)
+      if ((*solved)[j].bone_a == b || (*solved)[j].bone_b == b) {
+        joint = static_cast<int>(j);
+        ++uses;
+      }
+    if (uses != 1) continue;
+    std::vector<char> trial_keep = *keep;
+    trial_keep[b] = 0;
+    std::vector<JointEstimate> trial_joints = *solved;
+    trial_joints.erase(trial_joints.begin() + joint);
+    const auto trial = build(trial_keep, trial_joints);
+    const TemplateMatch match =
+        MatchHumanoidTemplate(static_cast<int>(trial.markers_of_bone.size()), trial.geometry);
+    if (!match.matched) continue;
+    const int marker = (*clustered)[b][0];
+    int target = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int t = 0; t < bones; ++t) {
+      if (t == b || !trial_keep[t] || (*clustered)[t].empty()) continue;
+      double worst = 0;
+      for (int m : (*clustered)[t])
+        if (std::isfinite(stddev(marker, m))) worst = std::max(worst, stddev(marker, m));
+      if (worst < best) {
+        best = worst;
+        target = t;
+      }
+    }
+    if (target < 0) continue;
+    (*clustered)[target].push_back(marker);
+    (*clustered)[b].clear();
+    *keep = std::move(trial_keep);
+    *solved = std::move(trial_joints);
+    *kept = build(*keep, *solved);
+    *naming = MatchHumanoidTemplate(static_cast<int>(kept->markers_of_bone.size()),
+                                    kept->geometry);
+    warnings->push_back("marker " + std::to_string(marker) +
+                        " was a bone of its own that no template bone takes; it goes to the bone "
+                        "it is most rigid with (distance std up to " +
+                        std::to_string(best * 1000) + " mm)");
+    if (naming->matched) return;
+  }
+}
+
 }  // namespace
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
@@ -300,12 +357,18 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
   const double rigid_std = std::max(options.clustering.noise_floor_m,
                                     options.clustering.noise_ratio * sum.clustering.noise_std_m);
-  AbsorbIntoSingletons(variation.stddev, rigid_std, &clustered);
   MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+  // A partner whose distance varies no more than the markers of one bone move on it (the
+  // recording's one-bone residual) is rigid enough to give a single marker a frame.
+  AbsorbIntoSingletons(variation.stddev, std::max(rigid_std, sum.clustering.one_bone_fit_m),
+                       &clustered);
   sum.merged_split_tracks =
       MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
   if (sum.merged_split_tracks > 0)
     variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  const double max_cost =
+      std::max(options.max_joint_cost_m,
+               options.max_joint_cost_per_bone_fit * sum.clustering.one_bone_fit_m);
   GrownStructure grown;
   // The last structure grown is the one of the final bones: a round that changes them grows
   // again (indices into `grown` are indices into `clustered`).
@@ -313,7 +376,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   for (int round = 0;; ++round) {
     std::vector<BoneMotion> bones;
     for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
-    grown = GrowStructure(seq, bones, options.joints, options.max_joint_cost_m);
+    grown = GrowStructure(seq, bones, options.joints, max_cost);
     if (round == kRounds) break;
     // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
     // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
@@ -324,7 +387,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<char> keep(bone_count, 0);
   if (grown.root >= 0) keep[grown.root] = 1;
   for (const auto& j : grown.joints) keep[j.bone_b] = 1;
-  const std::vector<JointEstimate>& solved = grown.joints;
+  std::vector<JointEstimate> solved = grown.joints;
   sum.sample_costs = grown.sample_costs;
   for (int b : grown.unattached) {
     std::string markers;
@@ -338,7 +401,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     const std::string why =
         std::isfinite(cheapest)
             ? "its cheapest joint costs " + std::to_string(cheapest * 1000) + " mm, more than " +
-                  std::to_string(options.max_joint_cost_m * 1000) + " mm"
+                  std::to_string(max_cost * 1000) + " mm"
             : "no bone of the tree can carry it (every joint centre fitted lies out of reach of "
               "its markers, or they share too few frames)";
     sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
@@ -346,7 +409,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   }
   if (solved.empty())
     return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
-                                     std::to_string(options.max_joint_cost_m * 1000) + " mm)"));
+                                     std::to_string(max_cost * 1000) + " mm)"));
   if (!grown.unattached.empty() && !options.allow_unattached_bones)
     return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
                                      std::to_string(grown.unattached.size()) + " of " +
@@ -354,46 +417,66 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                                      sum.warnings.back() + ")"));
   Report(progress, context, "solved joint centres over all frames", 0.85);
 
-  // Bones kept, renumbered 0..k-1.
-  std::vector<int> new_index(bone_count, -1);
-  std::vector<std::vector<int>> markers_of_bone;
-  for (int b = 0; b < bone_count; ++b)
-    if (keep[b]) {
-      new_index[b] = static_cast<int>(markers_of_bone.size());
-      markers_of_bone.push_back(clustered[b]);
-    } else {
-      for (int m : clustered[b]) sum.unused_markers.push_back(m);
-    }
-  const int k = static_cast<int>(markers_of_bone.size());
-
-  // Step 5 first (the tree's root decides the bone frames): geometry at the rest frame.
+  // Bones kept, renumbered 0..k-1, and their geometry at the rest frame (step 5 comes first:
+  // the tree's root decides the bone frames).
   const int rest = ChooseRestFrame(seq);
-  TreeGeometry geometry;
-  geometry.markers_at_rest.resize(k);
-  std::vector<Eigen::Vector3d> all_rest;
-  for (int b = 0; b < k; ++b)
-    for (int m : markers_of_bone[b]) {
-      Eigen::Vector3d p;
-      if (Nearest(seq.positions[m], rest, &p)) {
-        geometry.markers_at_rest[b].push_back(p);
-        all_rest.push_back(p);
+  struct Kept {
+    std::vector<int> new_index;
+    std::vector<std::vector<int>> markers_of_bone;
+    std::vector<int> unused;
+    TreeGeometry geometry;
+    bool undetermined_joint = false;
+  };
+  auto build = [&](const std::vector<char>& kept_bones, const std::vector<JointEstimate>& joints) {
+    Kept out;
+    out.new_index.assign(bone_count, -1);
+    for (int b = 0; b < bone_count; ++b)
+      if (kept_bones[b]) {
+        out.new_index[b] = static_cast<int>(out.markers_of_bone.size());
+        out.markers_of_bone.push_back(clustered[b]);
+      } else {
+        for (int m : clustered[b]) out.unused.push_back(m);
       }
+    const int n = static_cast<int>(out.markers_of_bone.size());
+    TreeGeometry& geometry = out.geometry;
+    geometry.markers_at_rest.resize(n);
+    std::vector<Eigen::Vector3d> all_rest;
+    for (int b = 0; b < n; ++b)
+      for (int m : out.markers_of_bone[b]) {
+        Eigen::Vector3d p;
+        if (Nearest(seq.positions[m], rest, &p)) {
+          geometry.markers_at_rest[b].push_back(p);
+          all_rest.push_back(p);
+        }
+      }
+    for (const auto& j : joints) {
+      geometry.joints.push_back({out.new_index[j.bone_a], out.new_index[j.bone_b]});
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      if (!Nearest(j.world, rest, &p)) out.undetermined_joint = true;
+      geometry.joint_at_rest.push_back(p);
     }
-  for (const auto& j : solved) {
-    geometry.joints.push_back({new_index[j.bone_a], new_index[j.bone_b]});
-    Eigen::Vector3d p = Eigen::Vector3d::Zero();
-    if (!Nearest(j.world, rest, &p)) sum.warnings.push_back("a joint is never determined");
-    geometry.joint_at_rest.push_back(p);
-  }
-  double size = 0;
-  for (size_t a = 0; a < all_rest.size(); ++a)
-    for (size_t b = a + 1; b < all_rest.size(); ++b)
-      size = std::max(size, (all_rest[a] - all_rest[b]).norm());
-  geometry.size_m = size > 0.3 ? size : 1.7;
+    double size = 0;
+    for (size_t a = 0; a < all_rest.size(); ++a)
+      for (size_t b = a + 1; b < all_rest.size(); ++b)
+        size = std::max(size, (all_rest[a] - all_rest[b]).norm());
+    geometry.size_m = size > 0.3 ? size : 1.7;
+    return out;
+  };
+  Kept kept = build(keep, solved);
   Report(progress, context, "naming bones", 0.87);
   if (options.use_template) {
-    sum.naming = MatchHumanoidTemplate(k, geometry);
-  } else {
+    sum.naming = MatchHumanoidTemplate(static_cast<int>(kept.markers_of_bone.size()),
+                                       kept.geometry);
+    if (!sum.naming.matched)
+      FoldStrayLeafMarkers(variation.stddev, build, &keep, &clustered, &solved, &kept,
+                           &sum.naming, &sum.warnings);
+  }
+  sum.unused_markers.insert(sum.unused_markers.end(), kept.unused.begin(), kept.unused.end());
+  if (kept.undetermined_joint) sum.warnings.push_back("a joint is never determined");
+  const std::vector<std::vector<int>>& markers_of_bone = kept.markers_of_bone;
+  const TreeGeometry& geometry = kept.geometry;
+  const int k = static_cast<int>(markers_of_bone.size());
+  if (!options.use_template) {
     sum.naming = TemplateMatch{};
     for (int b = 0; b < k; ++b) sum.naming.names.push_back("bone_" + std::to_string(b));
     sum.naming.root = CentralBone(k, geometry);

@@ -36,6 +36,10 @@ struct SkeletonCalibrationOptions {
   // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
   // left out (a ghost track, a loose marker), metres RMS.
   double max_joint_cost_m = 0.025;
+  // ... or this many times the recording's one-bone residual (MarkerClusteringSummary::
+  // one_bone_fit_m) when that is larger: a joint cannot fit better than the markers of one bone
+  // fit themselves, and real soft tissue leaves centimetres where the simulator leaves millimetres.
+  double max_joint_cost_per_bone_fit = 3.0;
   // A joint between two bones with frames that turns less than this (RMS, radians) is no joint:
   // soft tissue split one bone in two, and they are merged.
   double min_joint_rotation_rad = 0.08;

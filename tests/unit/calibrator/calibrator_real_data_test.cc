@@ -184,13 +184,9 @@ TEST(CalibratorRealLabelled, Cmu0101SoftTissueMergeKeepsJointsApart) {
                             {{"LFRM", "LWRA", "LWRB"}, {"RFRM", "RWRA", "RWRB"}}, apart);
 }
 
-// Not met: steps 2-5 from the file's labels (so labelling plays no part). 85_12 is refused:
-// after the soft-tissue merge (21 clusters -> 17: trunk CLAV STRN C7 T10 one bone, RBAC RSHO
-// another, LSHN LANK LHEE, RANK RHEE RMT5 RTOE) the structure search chains bones through
-// two-marker bones whose Kirk joints fit at 10-15 mm (the pelvis' child {LTHI LKNE} takes the
-// back {RBAC RSHO} at 14.5 mm), and 6 of 17 bones join it nowhere (cheapest joints 29-134 mm
-// against the 25 mm limit): 11 bones, 27 markers with allow_unattached_bones.
-TEST(CalibratorRealLabelled, DISABLED_Cmu8512FromFileLabels) {
+// Steps 2-5 from the file's labels (so labelling plays no part): the 41-marker humanoid, every
+// marker on the bone of its name (LSHO, which slides on the trunk, goes with the upper arm).
+TEST(CalibratorRealLabelled, Cmu8512FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
   ASSERT_TRUE(file.ok()) << file.status().message();
@@ -200,6 +196,21 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu8512FromFileLabels) {
   std::cout << TreeWithLabels(c.value(), file->labels);
   EXPECT_EQ(c->skeleton.marker_count(), 41);
   EXPECT_TRUE(c->summary.naming.matched);
+  EXPECT_TRUE(c->summary.unused_markers.empty());
+  // Bone of each marker by the first letters of its label: side and body part.
+  const std::map<std::string, std::string> bone_of = {
+      {"LFWT", "Hips"}, {"RBWT", "Hips"}, {"C7", "Chest"}, {"STRN", "Chest"}, {"RBAC", "Chest"},
+      {"LFHD", "Head"}, {"RBHD", "Head"}, {"LTHI", "LeftUpperLeg"}, {"RTHI", "RightUpperLeg"},
+      {"LSHN", "LeftLowerLeg"}, {"RSHN", "RightLowerLeg"}, {"LTOE", "LeftFoot"},
+      {"RHEE", "RightFoot"}, {"LUPA", "LeftUpperArm"}, {"RUPA", "RightUpperArm"},
+      {"LWRA", "LeftLowerArm"}, {"RWRB", "RightLowerArm"}, {"LFIN", "LeftHand"},
+      {"RFIN", "RightHand"}};
+  for (size_t m = 0; m < file->labels.size(); ++m) {
+    const auto it = bone_of.find(file->labels[m]);
+    if (it == bone_of.end()) continue;
+    ASSERT_GE(c->bone_of_marker[m], 0) << it->first;
+    EXPECT_EQ(c->skeleton.bone(c->bone_of_marker[m]).name, it->second) << it->first;
+  }
 }
 
 // Not met: 01_01 from the file's labels gives 17 bones with 42 markers but a tree rooted on the

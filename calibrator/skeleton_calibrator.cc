@@ -175,11 +175,52 @@ bool SeenTogether(const LabelledSequence& seq, int a, int b) {
 // A marker the labelling did not follow through an occlusion comes out as two tracks that are
 // never seen together yet sit at one place on their bone. Merges such tracks (the later into the
 // earlier), removes the emptied ones and renumbers `clusters`. Returns the merges made.
+// Two tracks that make a cluster on their own and never share a frame have no bone frame to
+// compare places in; they are one marker lost for a moment when one starts shortly after the
+// other ended, near where it ended: within `radius_m` plus what a limb moves meanwhile.
+bool ContinuesAfterGap(const LabelledSequence& seq, int a, int b, double radius_m) {
+  // A short occlusion, and the speed of a kicking foot or a punching hand (m/s).
+  constexpr double kMaxGapS = 0.5, kMaxSpeed = 10.0;
+  auto span = [&](int m, int* first, int* last) {
+    *first = *last = -1;
+    for (int f = 0; f < seq.frame_count; ++f)
+      if (seq.present(m, f)) {
+        if (*first < 0) *first = f;
+        *last = f;
+      }
+  };
+  int fa, la, fb, lb;
+  span(a, &fa, &la);
+  span(b, &fb, &lb);
+  if (fa < 0 || fb < 0) return false;
+  if (fb < fa) {
+    std::swap(a, b);
+    std::swap(fa, fb);
+    std::swap(la, lb);
+  }
+  const double gap_s = (fb - la) / (seq.rate_hz > 0 ? seq.rate_hz : 120.0);
+  if (fb <= la || gap_s > kMaxGapS) return false;
+  return (seq.positions[b][fb] - seq.positions[a][la]).norm() <= radius_m + kMaxSpeed * gap_s;
+}
+
 int MergeSplitTracks(double radius_m, LabelledSequence* seq,
                      std::vector<std::vector<int>>* clusters) {
   std::vector<char> gone(seq->marker_count(), 0);
   int merges = 0;
+  auto merge = [&](int into_marker, int from_marker) {
+    auto& into = seq->positions[into_marker];
+    const auto& from = seq->positions[from_marker];
+    for (int f = 0; f < seq->frame_count; ++f)
+      if (IsPresent(from[f])) into[f] = from[f];
+    gone[from_marker] = 1;
+    ++merges;
+  };
   for (std::vector<int>& bone : *clusters) {
+    if (bone.size() == 2 && !SeenTogether(*seq, bone[0], bone[1]) &&
+        ContinuesAfterGap(*seq, bone[0], bone[1], radius_m)) {
+      merge(bone[0], bone[1]);
+      continue;
+    }
     if (bone.size() < 4) continue;  // three others must give the bone a frame
     const BoneMotion motion = EstimateBoneMotion(*seq, bone);
     if (!motion.rigid) continue;
@@ -189,12 +230,7 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq,
         if (gone[bone[j]] || (motion.shape[i] - motion.shape[j]).norm() > radius_m ||
             SeenTogether(*seq, bone[i], bone[j]))
           continue;
-        auto& into = seq->positions[bone[i]];
-        const auto& from = seq->positions[bone[j]];
-        for (int f = 0; f < seq->frame_count; ++f)
-          if (IsPresent(from[f])) into[f] = from[f];
-        gone[bone[j]] = 1;
-        ++merges;
+        merge(bone[i], bone[j]);
       }
     }
   }
@@ -355,17 +391,27 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
+  MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+  sum.merged_split_tracks =
+      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
+  if (sum.merged_split_tracks > 0) {
+    // The pieces of a marker split the noise level and the clusters as two markers: cluster the
+    // merged tracks afresh.
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+    MarkerClusteringSummary again;
+    Result<MarkerClusters> merged = ClusterMarkers(variation, options.clustering, &again);
+    if (merged.ok() && merged->bone_count() >= 2) {
+      sum.clustering = std::move(again);
+      clustered = merged->markers_of_bone;
+      MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+    }
+  }
   const double rigid_std = std::max(options.clustering.noise_floor_m,
                                     options.clustering.noise_ratio * sum.clustering.noise_std_m);
-  MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
   // A partner whose distance varies no more than the markers of one bone move on it (the
   // recording's one-bone residual) is rigid enough to give a single marker a frame.
   AbsorbIntoSingletons(variation.stddev, std::max(rigid_std, sum.clustering.one_bone_fit_m),
                        &clustered);
-  sum.merged_split_tracks =
-      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
-  if (sum.merged_split_tracks > 0)
-    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   const double max_cost =
       std::max(options.max_joint_cost_m,
                options.max_joint_cost_per_bone_fit * sum.clustering.one_bone_fit_m);

@@ -259,8 +259,11 @@ TEST(CalibratorReal, Cmu8512IsCalibratedOrRefusedLoudly) {
   EXPECT_TRUE(c->summary.unused_markers.empty() || !c->summary.warnings.empty());
 }
 
-// Not met yet.
-TEST(CalibratorReal, DISABLED_Cmu8512GivesA41MarkerHumanoid) {
+// The whole pipeline from shuffled clouds: the skeleton the tracker's real-data test calibrates
+// on 85_12 (and tracks 85_02 with). The labelling leaves two markers as split tracks (43 tracks),
+// which the calibration merges. The report flags nothing absurd: every marker on a bone, the long
+// bones in human ranges, every warning in the report.
+TEST(CalibratorReal, Cmu8512GivesA41MarkerHumanoid) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 8512);
   ASSERT_TRUE(clouds.ok()) << clouds.status().message();
@@ -270,6 +273,21 @@ TEST(CalibratorReal, DISABLED_Cmu8512GivesA41MarkerHumanoid) {
   EXPECT_EQ(c->skeleton.marker_count(), 41);
   EXPECT_TRUE(c->summary.naming.matched);
   EXPECT_GE(c->skeleton.FindBone("Hips"), 0);
+  EXPECT_EQ(c->skeleton.bone(0).name, "Hips");
+  EXPECT_TRUE(c->summary.unused_markers.empty());
+  for (const char* bone : {"LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg"}) {
+    EXPECT_GT(BoneLength(c->skeleton, bone), 0.3) << bone;
+    EXPECT_LT(BoneLength(c->skeleton, bone), 0.55) << bone;
+  }
+  for (const char* bone : {"LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm"}) {
+    EXPECT_GT(BoneLength(c->skeleton, bone), 0.2) << bone;
+    EXPECT_LT(BoneLength(c->skeleton, bone), 0.4) << bone;
+  }
+  const nlohmann::json report = SequenceReport(c.value());
+  EXPECT_EQ(report["unused_markers"].get<int>(), 0);
+  EXPECT_EQ(report["warnings"].size(), c->summary.warnings.size());
+  EXPECT_EQ(report["bones"].size(), static_cast<size_t>(c->skeleton.bone_count()));
+  EXPECT_LT(c->summary.seconds, 10.0);
 }
 
 }  // namespace

@@ -221,6 +221,19 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq,
       merge(bone[0], bone[1]);
       continue;
     }
+    if (bone.size() == 1 && !gone[bone[0]]) {
+      // A track alone in its cluster: the one other track that it continues (or that continues
+      // it) across a short gap, never seen with it, is the rest of its marker.
+      int other = -1, candidates = 0;
+      for (int t = 0; t < seq->marker_count(); ++t)
+        if (t != bone[0] && !gone[t] && !SeenTogether(*seq, bone[0], t) &&
+            ContinuesAfterGap(*seq, bone[0], t, radius_m)) {
+          other = t;
+          ++candidates;
+        }
+      if (candidates == 1) merge(other, bone[0]);
+      continue;
+    }
     if (bone.size() < 4) continue;  // three others must give the bone a frame
     const BoneMotion motion = EstimateBoneMotion(*seq, bone);
     if (!motion.rigid) continue;

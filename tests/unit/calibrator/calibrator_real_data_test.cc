@@ -213,9 +213,10 @@ TEST(CalibratorRealLabelled, Cmu8512FromFileLabels) {
   }
 }
 
-// Not met: 01_01 from the file's labels gives 17 bones with 42 markers but a tree rooted on the
-// right shank with the pelvis, both feet, the trunk and the forearms as its children (the jump
-// moves the legs together and barely bends the elbows; joint cost 2.0 mm): not named.
+// Not met: 01_01 from the file's labels gives 20 bones with 42 markers (joint cost 3.7 mm) and
+// no humanoid: the jump moves both legs together and barely bends the elbows, so the trunk stays
+// in three pieces (CLAV C7 / STRN / T10 RSHO RBAC), RFHD leaves the head, the pelvis hangs below
+// the left thigh and the ghost RBAC-1 (8 frames) becomes a bone of its own.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -228,7 +229,11 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ExpectLongBonesMatchTheAsf(c->skeleton);
 }
 
-// Not met yet (see the figures in the final comment of this file).
+// Not met: from shuffled clouds 01_01 gives 19 bones, all 41 markers on a bone (the ghost
+// RBAC-1 is dropped by the labelling), joint cost 3.9 mm, but the tree does not match the
+// humanoid template (the same causes as from the file's labels above), so no bone is named and
+// the lengths cannot be compared with 01.asf (ASF bones run joint to joint: femur hip-knee, tibia
+// knee-ankle, humerus shoulder-elbow, radius elbow-wrist, as BoneLength measures).
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);

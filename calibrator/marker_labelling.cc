@@ -1,6 +1,7 @@
 #include "calibrator/marker_labelling.h"
 
 #include "calibrator/fragment_joining.h"
+#include "calibrator/frame_assignment.h"
 
 #include <algorithm>
 #include <cmath>
@@ -19,12 +20,6 @@ struct ActiveTrack {
   int missed = 0;
 };
 
-struct Candidate {
-  double distance;
-  int track;
-  int point;
-};
-
 void CloseFragment(Fragment* fragment) {
   while (!fragment->positions.empty() && !IsPresent(fragment->positions.back()))
     fragment->positions.pop_back();
@@ -36,31 +31,35 @@ std::vector<Fragment> TrackFragments(const PointCloudSequence& clouds,
                                      MarkerLabellingSummary* summary) {
   std::vector<Fragment> fragments;
   std::vector<ActiveTrack> active, next;
-  std::vector<Candidate> candidates;
+  FrameAssignment assignment;
   std::vector<char> point_used, track_used;
   long long non_finite = 0;
   for (int f = 0; f < clouds.frame_count(); ++f) {
     const auto& points = clouds.frames[f];
-    candidates.clear();
+    assignment.Reset(static_cast<int>(active.size()), static_cast<int>(points.size()));
     for (int t = 0; t < static_cast<int>(active.size()); ++t) {
-      const Eigen::Vector3d predicted = active[t].smoother.Predict(active[t].missed + 1);
-      const double gate = o.gate_m + o.gate_growth_m * active[t].missed;
+      const ActiveTrack& track = active[t];
+      const Eigen::Vector3d predicted = track.smoother.Predict(track.missed + 1);
+      // The gate widens with the predicted step (see gate_speed_fraction).
+      const double step = (track.smoother.Predict(1) - track.smoother.Current()).norm();
+      const double gate =
+          o.gate_m + o.gate_speed_fraction * step + o.gate_growth_m * track.missed;
       for (int p = 0; p < static_cast<int>(points.size()); ++p) {
         const double d = (points[p] - predicted).norm();
-        if (d < gate) candidates.push_back({d, t, p});  // NaN compares false: skipped
+        if (d < gate) assignment.AddCandidate(t, p, (d / gate) * (d / gate));  // NaN: skipped
       }
     }
-    std::sort(candidates.begin(), candidates.end(),
-              [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+    assignment.Solve();
     point_used.assign(points.size(), 0);
     track_used.assign(active.size(), 0);
-    for (const Candidate& c : candidates) {
-      if (point_used[c.point] || track_used[c.track]) continue;
-      point_used[c.point] = track_used[c.track] = 1;
-      ActiveTrack& track = active[c.track];
-      track.smoother.Update(points[c.point]);
+    for (int t = 0; t < static_cast<int>(active.size()); ++t) {
+      const int p = assignment.point_of_track()[t];
+      if (p < 0) continue;
+      point_used[p] = track_used[t] = 1;
+      ActiveTrack& track = active[t];
+      track.smoother.Update(points[p]);
       track.missed = 0;
-      fragments[track.fragment].positions.push_back(points[c.point]);
+      fragments[track.fragment].positions.push_back(points[p]);
     }
     next.clear();
     for (int t = 0; t < static_cast<int>(active.size()); ++t) {

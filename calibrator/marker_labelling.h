@@ -3,9 +3,10 @@
 //
 // Two passes, as the paper describes:
 //  1. Frame-to-frame tracking. Each track predicts its next position with double exponential
-//     smoothing (LaViola 2003; Kirk et al. 2005 use linear prediction) and takes the nearest point
-//     inside a gate; assignments are made greedily in order of increasing distance, so each
-//     accepted pair is the mutual best of what is left. A track that finds no point coasts on its
+//     smoothing (LaViola 2003; Kirk et al. 2005 use linear prediction) and may take a point inside
+//     a gate that widens with the track's speed; each frame's tracks and points are associated by
+//     a minimum-cost assignment (frame_assignment.h), so two markers passing close by are not
+//     swapped because one of them was taken first. A track that finds no point coasts on its
 //     prediction for a few frames with a growing gate, which bridges short dropouts. The result is
 //     a set of track fragments.
 //  2. Joining fragments after occlusions with the help of the distance-variation structure that
@@ -32,8 +33,14 @@ namespace mocap::calibrator {
 struct MarkerLabellingOptions {
   // Weight of a new measurement in the double exponential smoother (0..1).
   double smoothing_alpha = 0.7;
-  // Largest distance between a track's prediction and the point it takes, metres.
-  double gate_m = 0.04;
+  // Largest distance between a track's prediction and the point it takes, metres, for a marker at
+  // rest ...
+  double gate_m = 0.03;
+  // ... plus this fraction of the distance the track is predicted to move in the frame: a fast
+  // marker is one whose speed also changes fast, so its prediction errs by more (CMU 85_12: a
+  // foot flicking at 10 m/s, 80 mm per frame, is predicted up to 48 mm off, while a tight gate
+  // keeps ghosts 2-15 cm from slow markers out).
+  double gate_speed_fraction = 0.5;
   // How much the gate grows per frame a track coasts without a point, metres.
   double gate_growth_m = 0.005;
   // Frames a track may coast before its fragment ends.

@@ -7,3 +7,6 @@ mocap_add_test(NAME calibrator_test SOURCES calibrator_test.cc
 
 mocap_add_test(NAME calibrator_labelling_sim_test SOURCES labelling_sim_test.cc
   LIBS mocap_calibrator mocap_sim)
+
+mocap_add_test(NAME calibrator_labelling_real_data_test SOURCES labelling_real_data_test.cc
+  LIBS mocap_calibrator mocap_formats)

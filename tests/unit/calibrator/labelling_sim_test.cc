@@ -9,11 +9,48 @@
 #include <random>
 #include <set>
 
+#include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
 #include "services/sim/scenario.h"
 
 namespace mocap::calibrator {
 namespace {
+
+// Two markers passing close by: track 0 predicted at x = 0, track 1 at x = 1, gates of 1. The
+// points at 0.6 and 1.5: nearest-first would give 0.6 to track 1 (0.4 away) and leave track 0
+// with nothing; the joint optimum gives each track its own point.
+TEST(CalibratorFrameAssignment, TakesTheJointOptimumNotTheNearestPairFirst) {
+  FrameAssignment a;
+  a.Reset(2, 2);
+  a.AddCandidate(0, 0, 0.6 * 0.6);
+  a.AddCandidate(1, 0, 0.4 * 0.4);
+  a.AddCandidate(1, 1, 0.5 * 0.5);
+  a.Solve();
+  EXPECT_EQ(a.point_of_track()[0], 0);
+  EXPECT_EQ(a.point_of_track()[1], 1);
+}
+
+// Independent groups, a track without candidates, a point nobody takes (point 1), and a track that
+// loses its only point to a nearer one.
+TEST(CalibratorFrameAssignment, SolvesEachGroupAndLeavesTracksWithoutPoints) {
+  FrameAssignment a;
+  for (int frame = 0; frame < 2; ++frame) {  // the buffers of a frame must not leak into the next
+    a.Reset(5, 4);
+    a.AddCandidate(0, 0, 0.01);
+    a.AddCandidate(1, 0, 0.02);  // track 1 loses point 0 to track 0 and has no other
+    a.AddCandidate(3, 2, 0.5);
+    a.AddCandidate(3, 3, 0.1);
+    a.AddCandidate(4, 3, 0.2);
+    a.AddCandidate(4, 2, 0.9);
+    // Tracks 3 and 4: 3->2 with 4->3 costs 0.7, 3->3 with 4->2 costs 1.0, 3->3 alone 1.1.
+    a.Solve();
+    EXPECT_EQ(a.point_of_track()[0], 0);
+    EXPECT_EQ(a.point_of_track()[1], -1);
+    EXPECT_EQ(a.point_of_track()[2], -1);
+    EXPECT_EQ(a.point_of_track()[3], 2);
+    EXPECT_EQ(a.point_of_track()[4], 3);
+  }
+}
 
 struct LabellingScore {
   int tracks = 0;

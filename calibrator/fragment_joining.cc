@@ -70,8 +70,8 @@ class TrackJoiner {
     AccumulateStats();
   }
 
-  // min_support: rigid partners that must agree. With 1, only joins that are each side's only
-  // candidate are made.
+  // min_support: rigid partners that must agree (with 1, a bone's only other visible marker
+  // decides). A join is made only when no rival marker fits nearly as well.
   int RigidityRound(int min_support, int* joins);
   int ContinuityRound(int* joins);
   // Joins whole rigid groups (a bone's markers) that vanished together and came back together,
@@ -88,6 +88,8 @@ class TrackJoiner {
   bool Disjoint(int a, int b) const;
   // Rigid partners that agree and disagree on a and b being one marker.
   Evidence Agreement(int a, int b) const;
+  // Whether evidence `e` is enough to join a and b in a rigidity round.
+  bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
   void Merge(int into, int from);
   Eigen::Vector3d FirstPosition(int track) const;
@@ -193,6 +195,11 @@ void TrackJoiner::Merge(int into, int from) {
   alive_[from] = 0;
 }
 
+bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
+  return e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
+         (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e);
+}
+
 int TrackJoiner::RigidityRound(int min_support, int* joins) {
   struct Join {
     int support;
@@ -206,8 +213,7 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     for (int b = a + 1; b < k; ++b) {
       if (!alive_[b] || !Disjoint(a, b)) continue;
       const Evidence e = Agreement(a, b);
-      if (e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
-          (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e))
+      if (RigidJoinAcceptable(a, b, e, min_support))
         candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
     }
   }
@@ -217,15 +223,32 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     return x.error < y.error;
   });
   std::vector<char> touched(k, 0);
-  std::vector<int> options(k, 0);
-  for (const Join& j : candidates) {
-    ++options[j.a];
-    ++options[j.b];
+  // A join is ambiguous when another marker (a track seen together with one side) fits the other
+  // side nearly as well: markers close together on one bone sit at nearly the same distances
+  // from every partner, and then the best of two fits is no evidence. Only such a rival blocks a
+  // join: a track's other candidates that could be the same marker at other times (its later
+  // fragments) are none.
+  std::vector<std::vector<int>> of_track(k);
+  for (int i = 0; i < static_cast<int>(candidates.size()); ++i) {
+    of_track[candidates[i].a].push_back(i);
+    of_track[candidates[i].b].push_back(i);
   }
+  auto ambiguous = [&](const Join& j) {
+    for (int side = 0; side < 2; ++side) {
+      const int here = side == 0 ? j.a : j.b, there = side == 0 ? j.b : j.a;
+      for (int i : of_track[here]) {
+        const Join& alt = candidates[i];
+        const int other = alt.a == here ? alt.b : alt.a;
+        if (other == there || Disjoint(other, there)) continue;
+        if (alt.error < j.error * o_.ambiguity_ratio + o_.ambiguity_margin_m) return true;
+      }
+    }
+    return false;
+  };
   int made = 0;
   for (const Join& j : candidates) {
     if (touched[j.a] || touched[j.b]) continue;
-    if (min_support <= 1 && (options[j.a] > 1 || options[j.b] > 1)) continue;
+    if (ambiguous(j)) continue;
     touched[j.a] = touched[j.b] = 1;
     Merge(j.a, j.b);
     ++made;

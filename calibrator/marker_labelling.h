@@ -43,8 +43,11 @@ struct MarkerLabellingOptions {
   double gate_speed_fraction = 0.5;
   // How much the gate grows per frame a track coasts without a point, metres.
   double gate_growth_m = 0.005;
-  // Frames a track may coast before its fragment ends.
-  int max_coast_frames = 8;
+  // Frames a track may coast before its fragment ends. Short: a track that coasts on where its
+  // marker went takes whatever appears there, a ghost (2-15 cm from a marker) or the next marker,
+  // while a fragment that ends is rejoined in pass 2 on the evidence of its rigid partners (on
+  // the studio's gym sets 8 frames gave 0.9957 pass-1 purity, 3 frames 0.9988).
+  int max_coast_frames = 3;
   // Fragments shorter than this are ghosts or flicker and are discarded (0.15 s at 120 Hz: a
   // reflection can follow a body point for a few frames and look like a marker meanwhile).
   int min_fragment_frames = 18;
@@ -68,6 +71,10 @@ struct MarkerLabellingOptions {
   // Agreeing rigid partners needed per dissenting one (a partner across a joint that held still
   // looks rigid) for a join.
   int rigid_dissent_ratio = 3;
+  // A join is refused while another marker (a track seen together with the other side) fits one
+  // of its sides with an error below the join's times this ratio plus this margin (metres).
+  double ambiguity_ratio = 2.0;
+  double ambiguity_margin_m = 0.001;
   // Rigid partners that must agree before two fragments are joined.
   int min_join_support = 2;
   // Largest gap across which a whole rigid group (a bone that vanished together) is rejoined by

@@ -104,6 +104,11 @@ class TrackJoiner {
   // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
   std::vector<int> RigidGroup(int track) const;
   Eigen::Vector3d LastPosition(int track) const;
+  // How far `b`'s first position is from `a`'s last one relative to the markers seen near `a` in
+  // both frames (median over the nearest three), metres; the plain distance when there are none.
+  // A limb that swings fast carries its neighbours along, so across a short gap the relative
+  // displacement stays small while the absolute one does not.
+  double RelativeDisplacement(int a, int b) const;
 
   const MarkerLabellingOptions& o_;
   std::vector<Fragment> fragments_;
@@ -113,10 +118,16 @@ class TrackJoiner {
   std::vector<std::vector<int>> members_;
   std::vector<std::vector<Interval>> intervals_;
   std::vector<char> alive_;
+  // Fragments seen in each frame, and the track each fragment belongs to.
+  std::vector<std::vector<int>> at_frame_;
+  std::vector<int> owner_;
 };
 
 void TrackJoiner::AccumulateStats() {
-  std::vector<std::vector<int>> at_frame(frame_count_);
+  std::vector<std::vector<int>>& at_frame = at_frame_;
+  at_frame.assign(frame_count_, {});
+  owner_.resize(fragments_.size());
+  for (int i = 0; i < static_cast<int>(fragments_.size()); ++i) owner_[i] = i;
   for (int i = 0; i < static_cast<int>(fragments_.size()); ++i)
     for (int f = fragments_[i].start; f <= fragments_[i].end(); ++f)
       if (IsPresent(fragments_[i].positions[f - fragments_[i].start])) at_frame[f].push_back(i);
@@ -145,10 +156,10 @@ bool TrackJoiner::Disjoint(int a, int b) const {
 
 Evidence TrackJoiner::Agreement(int a, int b) const {
   Evidence e;
+  const double rigid = o_.rigid_distance_std_m;
   // Only partners rigid with both fragments are evidence. A partner rigid with one fragment only
   // is none: over a short fragment, markers across a joint that happened to move little look
   // rigid; and a fragment of another bone gets no support from a's partners anyway.
-  const double rigid = o_.rigid_distance_std_m;
   for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
     if (!alive_[r] || r == a || r == b) continue;
     const PairStats& sa = S(a, r);
@@ -190,6 +201,7 @@ void TrackJoiner::Merge(int into, int from) {
     S(into, r).Add(S(from, r));
     S(r, into) = S(into, r);
   }
+  for (int m : members_[from]) owner_[m] = into;
   members_[into].insert(members_[into].end(), members_[from].begin(), members_[from].end());
   intervals_[into].insert(intervals_[into].end(), intervals_[from].begin(), intervals_[from].end());
   alive_[from] = 0;
@@ -512,6 +524,33 @@ Eigen::Vector3d TrackJoiner::LastPosition(int track) const {
   return fragments_[best].positions.back();
 }
 
+double TrackJoiner::RelativeDisplacement(int a, int b) const {
+  const int fa = Last(a), fb = First(b);
+  const Eigen::Vector3d pa = LastPosition(a), pb = FirstPosition(b);
+  constexpr int kReferences = 3;
+  std::pair<double, double> nearest[kReferences];  // (distance to pa, relative displacement)
+  int found = 0;
+  for (int i : at_frame_[fa]) {
+    const int r = owner_[i];
+    if (r == a || r == b) continue;
+    const Eigen::Vector3d ra = fragments_[i].positions[fa - fragments_[i].start];
+    const double near = (ra - pa).norm();
+    if (found == kReferences && near >= nearest[kReferences - 1].first) continue;
+    const Eigen::Vector3d rb = PositionAt(r, fb);
+    if (!IsPresent(rb)) continue;
+    const double displacement = ((pb - rb) - (pa - ra)).norm();
+    int slot = found < kReferences ? found++ : kReferences - 1;
+    nearest[slot] = {near, displacement};
+    for (; slot > 0 && nearest[slot].first < nearest[slot - 1].first; --slot)
+      std::swap(nearest[slot], nearest[slot - 1]);
+  }
+  if (found == 0) return (pb - pa).norm();
+  double d[kReferences];
+  for (int i = 0; i < found; ++i) d[i] = nearest[i].second;
+  std::sort(d, d + found);
+  return d[found / 2];
+}
+
 int TrackJoiner::ContinuityRound(int* joins) {
   const int k = static_cast<int>(fragments_.size());
   auto first = [&](int t) {
@@ -537,7 +576,7 @@ int TrackJoiner::ContinuityRound(int* joins) {
       const int gap = first(b) - end_a;
       if (gap <= 0 || gap > max_gap || !Disjoint(a, b)) continue;
       const double gate = o_.gate_m + o_.max_speed_m_s * gap / rate_hz_;
-      const double score = (FirstPosition(b) - LastPosition(a)).norm() / gate;
+      const double score = RelativeDisplacement(a, b) / gate;
       if (score >= 1.0) continue;
       const Evidence e = Agreement(a, b);
       if (e.contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||

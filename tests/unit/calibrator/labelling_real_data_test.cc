@@ -26,6 +26,39 @@ struct ShuffledRecording {
   std::vector<int> samples_of_slot;
 };
 
+// Occlusions added to a gap-filled recording: every marker drops out at random (a dropout starts
+// with probability `start_per_frame` in a frame where it is seen and lasts 5..`max_frames`
+// frames), and whole limbs (the markers whose labels name one arm or one leg) vanish together.
+void Occlude(double start_per_frame, int max_frames, int limb_dropouts, uint64_t seed,
+             formats::C3dFile* c3d) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::uniform_int_distribution<int> length(5, max_frames);
+  for (int i = 0; i < c3d->point_count; ++i)
+    for (int f = 0; f < c3d->frame_count; ++f)
+      if (uniform(rng) < start_per_frame)
+        for (int n = length(rng); n > 0 && f < c3d->frame_count; --n, ++f)
+          c3d->Point(f, i).valid = false;
+  const std::vector<std::vector<std::string>> limbs = {
+      {"LELB", "LFRM", "LWRA", "LWRB", "LFIN"}, {"RELB", "RFRM", "RWRA", "RWRB", "RFIN"},
+      {"LKNE", "LSHN", "LANK", "LHEE", "LTOE", "LMT5"}, {"RKNE", "RSHN", "RANK", "RHEE", "RTOE", "RMT5"}};
+  std::uniform_int_distribution<int> limb_of(0, static_cast<int>(limbs.size()) - 1);
+  std::uniform_int_distribution<int> start_of(0, c3d->frame_count - 1);
+  std::uniform_int_distribution<int> limb_length(30, 120);
+  for (int d = 0; d < limb_dropouts; ++d) {
+    const auto& limb = limbs[limb_of(rng)];
+    const int start = start_of(rng), end = std::min(c3d->frame_count, start + limb_length(rng));
+    for (int i = 0; i < c3d->point_count; ++i) {
+      const std::string& label = c3d->labels[i];
+      const bool on_limb = std::any_of(limb.begin(), limb.end(), [&](const std::string& name) {
+        return label.size() >= name.size() && label.compare(label.size() - name.size(), name.size(), name) == 0;
+      });
+      if (on_limb)
+        for (int f = start; f < end; ++f) c3d->Point(f, i).valid = false;
+    }
+  }
+}
+
 ShuffledRecording Shuffle(const formats::C3dFile& c3d, const std::string& source, uint64_t seed) {
   ShuffledRecording r;
   r.clouds.source = source;
@@ -144,6 +177,48 @@ INSTANTIATE_TEST_SUITE_P(
       std::string name = std::filesystem::path(info.param.file).stem().string();
       return "subject" + name;
     });
+
+// The gap-filled 85_12 with occlusions added: the fragments must be joined again.
+void ExpectRejoined(double start_per_frame, int max_frames, int limb_dropouts) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<formats::C3dFile> c3d = formats::ReadC3d(path, {.read_analog = false});
+  ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+  Occlude(start_per_frame, max_frames, limb_dropouts, 5, &c3d.value());
+  const ShuffledRecording r = Shuffle(c3d.value(), "85_12.c3d (occluded)", 11);
+  long long missing = 0;
+  for (int n : r.samples_of_slot) missing += c3d->frame_count - n;
+  MarkerLabellingSummary summary;
+  Result<LabelledSequence> labelled = LabelMarkers(r.clouds, {}, &summary);
+  ASSERT_TRUE(labelled.ok()) << labelled.status().message();
+  const LabellingScore s = Score(r, labelled.value());
+  std::printf("%s: %.3f missing, %d tracks (%d split), purity %.5f, fragments %d (%d short), "
+              "joins %d+%d, dropped tracks %d\n",
+              r.clouds.source.c_str(), double(missing) / (double(c3d->frame_count) * c3d->point_count),
+              s.tracks, s.split_slots, s.purity, summary.fragments, summary.short_fragments,
+              summary.rigidity_joins, summary.continuity_joins, summary.dropped_tracks);
+  std::map<int, int> tracks_of_slot;
+  for (int slot : s.slot_of_track) ++tracks_of_slot[slot];
+  for (const auto& [slot, n] : tracks_of_slot)
+    EXPECT_EQ(n, 1) << "marker " << r.labels[slot] << " owns " << n << " tracks";
+  EXPECT_EQ(s.tracks, c3d->point_count);
+  EXPECT_EQ(s.split_slots, 0);
+  EXPECT_GT(s.purity, 0.999);
+}
+
+// Not met yet (2026-12-15). Dropouts of single markers (5-40 frames, 4.4 % of the samples): 51
+// tracks for 41 markers (10 split: pelvis, back, knee, shin, toe, elbow, finger), purity 0.9957.
+// With 8 whole-limb dropouts of 0.25-1 s as well (6.1 % missing): 66 tracks, 18 split, purity
+// 0.9922. The CMU markers are far less rigid under this fast motion than the studio's: within 2 s
+// the distance between two pelvis markers varies by up to 15 mm (std), so the 6 mm rigidity test
+// finds no partner for a long track and the joins lack evidence. Run with
+// --gtest_also_run_disabled_tests.
+TEST(CalibratorLabellingRealData, DISABLED_RejoinsMarkersThroughAddedDropouts) {
+  ExpectRejoined(0.002, 40, 0);
+}
+
+TEST(CalibratorLabellingRealData, DISABLED_RejoinsMarkersThroughAddedLimbDropouts) {
+  ExpectRejoined(0.002, 40, 8);
+}
 
 }  // namespace
 }  // namespace mocap::calibrator

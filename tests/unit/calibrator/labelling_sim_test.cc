@@ -146,14 +146,17 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
   EXPECT_GT(s.recall, 0.6);
 }
 
-// Not met yet (2026-12-14; tracks for markers, purity): full41 seed 1: 49 for 41, 0.994; seed 2:
-// 48, 0.979; seed 4: 50, 0.968; upper seed 3: 50 for 27, 0.982; no-left-arm seed 5: 40 for 35,
-// 0.986; random seed 6: 60 for 51, 0.961 (before the group, handedness and range evidence: 61, 52,
-// 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: bones that
-// vanish and return with a symmetric shape (the head's four markers turned half round fit alike),
-// two-marker bones after a whole-limb dropout, and studio phases where most of the body is hidden
-// at once (upper seed 3 sees 4 of 27 markers for a while). Kept, disabled, as the open
-// requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.9998; seed 2:
+// 44, 0.9983; seed 4: 45, 0.9930; upper seed 3: 37 for 27, 0.9973; no-left-arm seed 5: 36 for 35,
+// 0.9972; random seed 6: 59 for 51, 0.9871. Before the minimum-cost association, the speed gate,
+// the 3-frame coasting and the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979,
+// 0.968, 0.982, 0.986, 0.961 (and before the group, handedness and range evidence: 61, 52, 58,
+// 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: markers close
+// together on one bone (the wrist pair, the foot's toe and fifth metatarsal) that reappear with
+// one rigid partner each, ghosts that follow a marker for 0.15 s or more, and studio phases where
+// most of the body is hidden at once (upper seed 3 sees 4 of 27 markers for a while). Kept,
+// disabled, as the open requirement of skeleton calibration; run with
+// --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 1}, Case{"full41", 2},
                                            Case{"full41", 4}, Case{"upper", 3},

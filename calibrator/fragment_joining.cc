@@ -70,8 +70,8 @@ class TrackJoiner {
     AccumulateStats();
   }
 
-  // min_support: rigid partners that must agree. With 1, only joins that are each side's only
-  // candidate are made.
+  // min_support: rigid partners that must agree (with 1, a bone's only other visible marker
+  // decides). A join is made only when no rival marker fits nearly as well.
   int RigidityRound(int min_support, int* joins);
   int ContinuityRound(int* joins);
   // Joins whole rigid groups (a bone's markers) that vanished together and came back together,
@@ -88,6 +88,8 @@ class TrackJoiner {
   bool Disjoint(int a, int b) const;
   // Rigid partners that agree and disagree on a and b being one marker.
   Evidence Agreement(int a, int b) const;
+  // Whether evidence `e` is enough to join a and b in a rigidity round.
+  bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
   void Merge(int into, int from);
   Eigen::Vector3d FirstPosition(int track) const;
@@ -102,6 +104,11 @@ class TrackJoiner {
   // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
   std::vector<int> RigidGroup(int track) const;
   Eigen::Vector3d LastPosition(int track) const;
+  // How far `b`'s first position is from `a`'s last one relative to the markers seen near `a` in
+  // both frames (median over the nearest three), metres; the plain distance when there are none.
+  // A limb that swings fast carries its neighbours along, so across a short gap the relative
+  // displacement stays small while the absolute one does not.
+  double RelativeDisplacement(int a, int b) const;
 
   const MarkerLabellingOptions& o_;
   std::vector<Fragment> fragments_;
@@ -111,10 +118,16 @@ class TrackJoiner {
   std::vector<std::vector<int>> members_;
   std::vector<std::vector<Interval>> intervals_;
   std::vector<char> alive_;
+  // Fragments seen in each frame, and the track each fragment belongs to.
+  std::vector<std::vector<int>> at_frame_;
+  std::vector<int> owner_;
 };
 
 void TrackJoiner::AccumulateStats() {
-  std::vector<std::vector<int>> at_frame(frame_count_);
+  std::vector<std::vector<int>>& at_frame = at_frame_;
+  at_frame.assign(frame_count_, {});
+  owner_.resize(fragments_.size());
+  for (int i = 0; i < static_cast<int>(fragments_.size()); ++i) owner_[i] = i;
   for (int i = 0; i < static_cast<int>(fragments_.size()); ++i)
     for (int f = fragments_[i].start; f <= fragments_[i].end(); ++f)
       if (IsPresent(fragments_[i].positions[f - fragments_[i].start])) at_frame[f].push_back(i);
@@ -143,10 +156,10 @@ bool TrackJoiner::Disjoint(int a, int b) const {
 
 Evidence TrackJoiner::Agreement(int a, int b) const {
   Evidence e;
+  const double rigid = o_.rigid_distance_std_m;
   // Only partners rigid with both fragments are evidence. A partner rigid with one fragment only
   // is none: over a short fragment, markers across a joint that happened to move little look
   // rigid; and a fragment of another bone gets no support from a's partners anyway.
-  const double rigid = o_.rigid_distance_std_m;
   for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
     if (!alive_[r] || r == a || r == b) continue;
     const PairStats& sa = S(a, r);
@@ -188,9 +201,15 @@ void TrackJoiner::Merge(int into, int from) {
     S(into, r).Add(S(from, r));
     S(r, into) = S(into, r);
   }
+  for (int m : members_[from]) owner_[m] = into;
   members_[into].insert(members_[into].end(), members_[from].begin(), members_[from].end());
   intervals_[into].insert(intervals_[into].end(), intervals_[from].begin(), intervals_[from].end());
   alive_[from] = 0;
+}
+
+bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
+  return e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
+         (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e);
 }
 
 int TrackJoiner::RigidityRound(int min_support, int* joins) {
@@ -206,8 +225,7 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     for (int b = a + 1; b < k; ++b) {
       if (!alive_[b] || !Disjoint(a, b)) continue;
       const Evidence e = Agreement(a, b);
-      if (e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
-          (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e))
+      if (RigidJoinAcceptable(a, b, e, min_support))
         candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
     }
   }
@@ -217,15 +235,32 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     return x.error < y.error;
   });
   std::vector<char> touched(k, 0);
-  std::vector<int> options(k, 0);
-  for (const Join& j : candidates) {
-    ++options[j.a];
-    ++options[j.b];
+  // A join is ambiguous when another marker (a track seen together with one side) fits the other
+  // side nearly as well: markers close together on one bone sit at nearly the same distances
+  // from every partner, and then the best of two fits is no evidence. Only such a rival blocks a
+  // join: a track's other candidates that could be the same marker at other times (its later
+  // fragments) are none.
+  std::vector<std::vector<int>> of_track(k);
+  for (int i = 0; i < static_cast<int>(candidates.size()); ++i) {
+    of_track[candidates[i].a].push_back(i);
+    of_track[candidates[i].b].push_back(i);
   }
+  auto ambiguous = [&](const Join& j) {
+    for (int side = 0; side < 2; ++side) {
+      const int here = side == 0 ? j.a : j.b, there = side == 0 ? j.b : j.a;
+      for (int i : of_track[here]) {
+        const Join& alt = candidates[i];
+        const int other = alt.a == here ? alt.b : alt.a;
+        if (other == there || Disjoint(other, there)) continue;
+        if (alt.error < j.error * o_.ambiguity_ratio + o_.ambiguity_margin_m) return true;
+      }
+    }
+    return false;
+  };
   int made = 0;
   for (const Join& j : candidates) {
     if (touched[j.a] || touched[j.b]) continue;
-    if (min_support <= 1 && (options[j.a] > 1 || options[j.b] > 1)) continue;
+    if (ambiguous(j)) continue;
     touched[j.a] = touched[j.b] = 1;
     Merge(j.a, j.b);
     ++made;
@@ -489,6 +524,33 @@ Eigen::Vector3d TrackJoiner::LastPosition(int track) const {
   return fragments_[best].positions.back();
 }
 
+double TrackJoiner::RelativeDisplacement(int a, int b) const {
+  const int fa = Last(a), fb = First(b);
+  const Eigen::Vector3d pa = LastPosition(a), pb = FirstPosition(b);
+  constexpr int kReferences = 3;
+  std::pair<double, double> nearest[kReferences];  // (distance to pa, relative displacement)
+  int found = 0;
+  for (int i : at_frame_[fa]) {
+    const int r = owner_[i];
+    if (r == a || r == b) continue;
+    const Eigen::Vector3d ra = fragments_[i].positions[fa - fragments_[i].start];
+    const double near = (ra - pa).norm();
+    if (found == kReferences && near >= nearest[kReferences - 1].first) continue;
+    const Eigen::Vector3d rb = PositionAt(r, fb);
+    if (!IsPresent(rb)) continue;
+    const double displacement = ((pb - rb) - (pa - ra)).norm();
+    int slot = found < kReferences ? found++ : kReferences - 1;
+    nearest[slot] = {near, displacement};
+    for (; slot > 0 && nearest[slot].first < nearest[slot - 1].first; --slot)
+      std::swap(nearest[slot], nearest[slot - 1]);
+  }
+  if (found == 0) return (pb - pa).norm();
+  double d[kReferences];
+  for (int i = 0; i < found; ++i) d[i] = nearest[i].second;
+  std::sort(d, d + found);
+  return d[found / 2];
+}
+
 int TrackJoiner::ContinuityRound(int* joins) {
   const int k = static_cast<int>(fragments_.size());
   auto first = [&](int t) {
@@ -514,7 +576,7 @@ int TrackJoiner::ContinuityRound(int* joins) {
       const int gap = first(b) - end_a;
       if (gap <= 0 || gap > max_gap || !Disjoint(a, b)) continue;
       const double gate = o_.gate_m + o_.max_speed_m_s * gap / rate_hz_;
-      const double score = (FirstPosition(b) - LastPosition(a)).norm() / gate;
+      const double score = RelativeDisplacement(a, b) / gate;
       if (score >= 1.0) continue;
       const Evidence e = Agreement(a, b);
       if (e.contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||

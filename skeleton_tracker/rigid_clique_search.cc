@@ -166,6 +166,30 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
         ++made;
       }
     }
+    // The cliques that share all but one point with this one: a ghost that happens to match the
+    // bone's distances makes a clique as large as the true one, the solver may return either,
+    // and removing every point of the first would lose the other (a two-marker bone whose true
+    // pair shares its first marker with the ghost's). While tracking, the scores against the
+    // prediction choose between them.
+    if (prior)
+      for (int k = 0; k < size && made < max_hypotheses; ++k) {
+        VertexSet without = allowed;
+        for (int v = 0; v < graph_.size(); ++v)
+          if (vertex_point_[v] == points[k]) without.Remove(v);
+        const int other = solver_.Solve(graph_, without, n);
+        if (other < std::max(min_size, size - 1)) continue;
+        const std::span<const int> variant = solver_.clique();
+        // One disjoint from this clique is for the next round to find.
+        bool shares = false;
+        for (int j = 0; j < other && !shares; ++j)
+          shares = std::find(points.begin(), points.begin() + size, vertex_point_[variant[j]]) !=
+                   points.begin() + size;
+        Hypothesis h;
+        if (shares && MakeHypothesis(model, bone, cloud, variant, prior, options, &h)) {
+          out->push_back(h);
+          ++made;
+        }
+      }
     for (int v = 0; v < graph_.size(); ++v)
       for (int k = 0; k < size; ++k)
         if (vertex_point_[v] == points[k]) allowed.Remove(v);

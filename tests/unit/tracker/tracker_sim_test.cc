@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <random>
 
 #include "services/sim/scenario.h"
@@ -21,6 +22,12 @@ struct SimScore {
   int64_t joint_samples = 0;
   int64_t actor_frames = 0, tracked_frames = 0;
   double worst_frame_us = 0, total_us = 0;
+
+  // Failures by kind, per (actor, marker) of the truth or (actor, bone) of the joint, for the
+  // TRACKER_BREAKDOWN report.
+  std::map<std::pair<int, int>, int64_t> lost, unlabelled, swapped, other_actor, ghost_taken;
+  std::map<std::pair<int, int>, double> bone_error;
+  std::map<int, int64_t> actor_tracked;
 
   double label_rate() const { return present ? double(correct) / present : 0; }
   double ghost_rate() const { return ghosts ? double(ghosts_unlabelled) / ghosts : 1; }
@@ -38,6 +45,33 @@ sim::ScenarioOptions Options(const std::string& name) {
   o.occlusion = 0.2;
   o.max_limb_dropout_s = 1.0;
   return o;
+}
+
+// Per marker: samples lost with their actor, left unlabelled, labelled as another marker of the
+// same actor, as another actor's, and ghosts taken for it; per bone the mean joint error.
+void PrintBreakdown(const sim::Scenario& scenario, const SimScore& s) {
+  std::map<std::pair<int, int>, int> keys;
+  for (const auto* m : {&s.lost, &s.unlabelled, &s.swapped, &s.other_actor, &s.ghost_taken})
+    for (const auto& [k, n] : *m) keys[k] = 0;
+  auto get = [](const std::map<std::pair<int, int>, int64_t>& m, std::pair<int, int> k) {
+    const auto it = m.find(k);
+    return it == m.end() ? int64_t{0} : it->second;
+  };
+  std::printf("actor marker (bone): lost unlabelled swapped other_actor ghost_taken\n");
+  for (const auto& [k, unused] : keys) {
+    const model::Skeleton& sk = scenario.actors[k.first].skeleton();
+    std::printf("  %d %-12s (%-14s) %6lld %6lld %6lld %6lld %6lld\n", k.first,
+                sk.marker(k.second).name.c_str(), sk.bone(sk.marker(k.second).bone).name.c_str(),
+                (long long)get(s.lost, k), (long long)get(s.unlabelled, k),
+                (long long)get(s.swapped, k), (long long)get(s.other_actor, k),
+                (long long)get(s.ghost_taken, k));
+  }
+  std::printf("actor bone: mean joint error mm over its tracked frames, above 4 mm\n");
+  for (const auto& [k, e] : s.bone_error) {
+    const double mm = 1000 * e / std::max<int64_t>(1, s.actor_tracked.at(k.first));
+    if (mm > 4) std::printf("  %d %-14s %.1f\n", k.first,
+                            scenario.actors[k.first].skeleton().bone(k.second).name.c_str(), mm);
+  }
 }
 
 // Tracks the scenario; `dropout` hides every point of actor 0 in frames [first, last).
@@ -69,10 +103,28 @@ SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropou
           std::printf("frame %d actor %zu tracking %d acquired %d labelled %d rms %.4f us %.0f\n", f, a,
                       int(out.actors[a].tracking), int(out.actors[a].acquired),
                       out.actors[a].labelled, out.actors[a].alignment_rms_m, out.summary.total_us);
-      for (size_t i = 0; i < truth.size(); ++i)
-        if (!truth[i]->ghost() && out.point_actor[i] < 0 && out.actors[truth[i]->actor].tracking)
-          std::printf("unlabelled %d %s\n", truth[i]->actor,
-                      scenario.actors[truth[i]->actor].skeleton().marker(truth[i]->marker).name.c_str());
+      // A true marker left unlabelled: how far the fitted model marker is, and which point (a
+      // ghost?) holds its label; a ghost labelled: how far from the marker it was taken for.
+      for (size_t i = 0; i < truth.size(); ++i) {
+        const ActorFrame* af = truth[i]->ghost() ? nullptr : &out.actors[truth[i]->actor];
+        if (af && out.point_actor[i] < 0 && af->tracking) {
+          const int holder = af->marker_point[truth[i]->marker];
+          std::printf("frame %d unlabelled %d %s model %.1f mm, label held by %s\n", f,
+                      truth[i]->actor,
+                      scenario.actors[truth[i]->actor].skeleton().marker(truth[i]->marker).name.c_str(),
+                      1000 * (af->marker_position[truth[i]->marker] - truth[i]->position).norm(),
+                      holder < 0 ? "none" : truth[holder]->ghost() ? "a ghost" : "a marker");
+        }
+        if (truth[i]->ghost() && out.point_actor[i] >= 0) {
+          const int a = out.point_actor[i], m = out.point_marker[i];
+          bool present = false;
+          for (const auto* q : truth) present |= !q->ghost() && q->actor == a && q->marker == m;
+          std::printf("frame %d ghost taken for %d %s, %.1f mm from it (%s)\n", f, a,
+                      scenario.actors[a].skeleton().marker(m).name.c_str(),
+                      1000 * (scenario.actors[a].Marker(f, m) - truth[i]->position).norm(),
+                      present ? "present" : "occluded");
+        }
+      }
       std::printf("stages %.0f %.0f %.0f %.0f %.0f %.0f\n", out.summary.prepare_us,
                   out.summary.prediction_us, out.summary.clique_search_us, out.summary.pruning_us,
                   out.summary.fill_in_us, out.summary.posture_us);
@@ -87,19 +139,32 @@ SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropou
       const bool right = out.point_actor[i] == truth[i]->actor && out.point_marker[i] == truth[i]->marker;
       score.correct += right;
       score.wrong += !right && out.point_actor[i] >= 0;
+      const std::pair<int, int> key(truth[i]->actor, truth[i]->marker);
+      if (right) continue;
+      if (!out.actors[truth[i]->actor].tracking) ++score.lost[key];
+      else if (out.point_actor[i] < 0) ++score.unlabelled[key];
+      else if (out.point_actor[i] == truth[i]->actor) ++score.swapped[key];
+      else ++score.other_actor[key];
     }
+    for (size_t i = 0; i < truth.size(); ++i)
+      if (truth[i]->ghost() && out.point_actor[i] >= 0)
+        ++score.ghost_taken[{out.point_actor[i], out.point_marker[i]}];
     for (size_t a = 0; a < scenario.actors.size(); ++a) {
       ++score.actor_frames;
       if (tracked_actor0 && a == 0) tracked_actor0->push_back(out.actors[0].tracking);
       if (!out.actors[a].tracking) continue;
       ++score.tracked_frames;
+      ++score.actor_tracked[static_cast<int>(a)];
       for (int b = 0; b < scenario.actors[a].bone_count(); ++b) {
-        score.joint_error_sum += (out.actors[a].world_from_bone[b].translation() -
-                                  scenario.actors[a].JointCentre(f, b)).norm();
+        const double e = (out.actors[a].world_from_bone[b].translation() -
+                           scenario.actors[a].JointCentre(f, b)).norm();
+        score.joint_error_sum += e;
+        score.bone_error[{static_cast<int>(a), b}] += e;
         ++score.joint_samples;
       }
     }
   }
+  if (std::getenv("TRACKER_BREAKDOWN")) PrintBreakdown(scenario, score);
   return score;
 }
 

@@ -82,12 +82,16 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
     // One point pins nothing but a direction: it has to be near where the fit expects it (the
     // longer the bone went unseen, the less that says) and within the joint's limits.
     // A hinge or universal joint constrains the point to a curve the limits bound, which says
-    // more than any prediction.
+    // more than any prediction. A ball-jointed bone with a single model marker is never checked
+    // by a second one, now or later: a ghost it took would turn it for good, so its gate does
+    // not grow.
     const bool few_dof = def.joint == v1::JOINT_TYPE_HINGE || def.joint == v1::JOINT_TYPE_UNIVERSAL;
+    const bool unverifiable = !few_dof && def.markers.size() == 1;
     const double near =
         few_dof ? options.max_gate_m
-                : std::min(options.max_gate_m, options.reach_single_marker_m +
-                                                   options.gate_growth_m * a.unseen_frames[bone]);
+                : std::min(options.max_gate_m,
+                           options.reach_single_marker_m +
+                               (unverifiable ? 0.0 : options.gate_growth_m * a.unseen_frames[bone]));
     if (prediction > near * near) return -std::numeric_limits<double>::infinity();
     for (int k = 0; k < reach.slots; ++k)
       if (reach.choice[k] >= 0 && !WithinLimits(a, bone, def.markers[reach.slot_marker[k]], reach.choice[k]))

@@ -141,13 +141,16 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
   BuildGraph(model, bone, cloud, prior, options);
 
   VertexSet allowed = graph_.AllVertices();
-  std::array<int, kMaxBoneMarkers> points{};
+  std::array<int, kMaxBoneMarkers> points{}, markers{};
   int made = 0;
   for (int round = 0; round < max_hypotheses && made < max_hypotheses; ++round) {
     const int size = solver_.Solve(graph_, allowed, n);
     if (size < min_size) break;
     const std::span<const int> clique = solver_.clique();
-    for (int k = 0; k < size; ++k) points[k] = vertex_point_[clique[k]];
+    for (int k = 0; k < size; ++k) {
+      points[k] = vertex_point_[clique[k]];
+      markers[k] = vertex_marker_[clique[k]];
+    }
     // Every labelling of these points that is a clique too.
     for (int k = 0; k < size; ++k) {
       point_vertex_count_[k] = 0;
@@ -170,9 +173,13 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
     // bone's distances makes a clique as large as the true one, the solver may return either,
     // and removing every point of the first would lose the other (a two-marker bone whose true
     // pair shares its first marker with the ghost's). While tracking, the scores against the
-    // prediction choose between them.
+    // prediction choose between them; a point close to where its marker is predicted is no
+    // ghost (those lie 2 cm and more from any marker), so only the others are left out in turn.
+    const double stale2 = options.stale_prediction_m * options.stale_prediction_m;
     if (prior)
       for (int k = 0; k < size && made < max_hypotheses; ++k) {
+        if ((cloud.point(points[k]) - prior->markers[def.markers[markers[k]]]).squaredNorm() <= stale2)
+          continue;
         VertexSet without = allowed;
         for (int v = 0; v < graph_.size(); ++v)
           if (vertex_point_[v] == points[k]) without.Remove(v);

@@ -22,6 +22,21 @@ bool IsRotationVector(const model::BoneDef& bone) {
   return bone.joint == v1::JOINT_TYPE_BALL || bone.joint == v1::JOINT_TYPE_FREE;
 }
 
+// Rotation vectors are kept continuous from frame to frame so that smoothing never sees a jump
+// at the angle pi; an actor walking in circles then turns its root's vector ever longer, and
+// near 2 pi (the identity again) a small turn moves the vector's components by radians, which
+// the smoothing extrapolates into nonsense. Past 1.5 pi the vector is taken back to the
+// equivalent one shorter than pi (hysteresis: it comes back at 0.5 pi). True when it was.
+bool RewrapRotationVector(const model::BoneDef& bone, double* params) {
+  if (!IsRotationVector(bone)) return false;
+  double* v = params + bone.first_parameter + (bone.joint == v1::JOINT_TYPE_FREE ? 3 : 0);
+  const double angle = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (angle <= 1.5 * M_PI) return false;
+  const double scale = (angle - 2 * M_PI) / angle;
+  for (int k = 0; k < 3; ++k) v[k] *= scale;
+  return true;
+}
+
 }  // namespace
 
 // --- 1. prediction --------------------------------------------------------------------------
@@ -439,7 +454,9 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
         a.params[bone.first_parameter + k] = a.predicted[bone.first_parameter + k];
     a.unseen_frames[b] = a.bone_seen[b] ? 0 : a.unseen_frames[b] + 1;
     // A joint seen again after a gap jumps to where it went meanwhile: that jump is no velocity.
-    const bool regained = a.chain_seen[b] && a.chain_unseen_frames[b] > 0;
+    // So does a rotation vector taken back to the short way round.
+    const bool rewrapped = RewrapRotationVector(bone, a.params.data());
+    const bool regained = (a.chain_seen[b] && a.chain_unseen_frames[b] > 0) || rewrapped;
     a.chain_unseen_frames[b] = a.chain_seen[b] ? 0 : a.chain_unseen_frames[b] + 1;
     for (int k = 0; k < model::JointParameterCount(bone.joint); ++k) {
       auto& smoother = a.smoothers[bone.first_parameter + k];

@@ -14,7 +14,8 @@ constexpr int kMaxAlternatives = 4;
 }  // namespace
 
 void RigidCliqueSearch::BuildGraph(const ActorModel& model, int bone, const FrameCloud& cloud,
-                                   const BonePrior* prior, const TrackerOptions& options) {
+                                   const BonePrior* prior, const TrackerOptions& options,
+                                   int threshold_size) {
   const model::BoneDef& def = model.skeleton.bone(bone);
   const model::BoneDistanceTable& table = model.tables.bone(bone);
   const int n = std::min<int>(static_cast<int>(def.markers.size()), kMaxBoneMarkers);
@@ -27,8 +28,8 @@ void RigidCliqueSearch::BuildGraph(const ActorModel& model, int bone, const Fram
       accumulated_[a] += s;
       accumulated_[b] += s;
     }
-  const float threshold = static_cast<float>(options.accumulated_score_t *
-                                             (std::min(n, options.threshold_markers) - 1));
+  const float threshold = static_cast<float>(
+      options.accumulated_score_t * (std::min(n, threshold_size) - 1));
   order_.clear();
   for (int a = 0; a < c; ++a)
     if (accumulated_[a] >= threshold) order_.push_back(a);
@@ -138,8 +139,31 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
   }
   statistics_.candidates = static_cast<int>(candidates_.size());
   if (candidates_.size() < 2) return;
-  BuildGraph(model, bone, cloud, prior, options);
+  // A candidate of a clique of k markers has k - 1 partners, and T_n asks for the support of
+  // threshold_markers. A three-marker foot seen by two has one partner, whose score is below 1
+  // as soon as the distance is off by noise, so T_3 cuts the pair: a bone that yields nothing
+  // is searched again with the threshold of the smallest clique asked for. What that finds is
+  // weak evidence (a pair of points can be a ghost pair, or the bone's pair swapped), so only
+  // cliques where the prediction puts the markers are kept.
+  const int threshold_size = std::min(n, options.threshold_markers);
+  BuildGraph(model, bone, cloud, prior, options, threshold_size);
+  const size_t first = out->size();
+  const int made = Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
+  if (made > 0 || min_size >= threshold_size || !prior) return;
+  BuildGraph(model, bone, cloud, prior, options, min_size);
+  Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
+  out->erase(std::remove_if(out->begin() + first, out->end(),
+                            [&](const Hypothesis& h) {
+                              return h.prediction_rms_m > options.stale_prediction_m;
+                            }),
+             out->end());
+}
 
+int RigidCliqueSearch::Collect(const ActorModel& model, int bone, const FrameCloud& cloud,
+                               const BonePrior* prior, const TrackerOptions& options,
+                               int max_hypotheses, int min_size, std::vector<Hypothesis>* out) {
+  const model::BoneDef& def = model.skeleton.bone(bone);
+  const int n = std::min<int>(static_cast<int>(def.markers.size()), kMaxBoneMarkers);
   VertexSet allowed = graph_.AllVertices();
   std::array<int, kMaxBoneMarkers> points{}, markers{};
   int made = 0;
@@ -201,6 +225,7 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
       for (int k = 0; k < size; ++k)
         if (vertex_point_[v] == points[k]) allowed.Remove(v);
   }
+  return made;
 }
 
 }  // namespace mocap::tracker

@@ -58,7 +58,11 @@ class RigidCliqueSearch {
 
  private:
   void BuildGraph(const ActorModel& model, int bone, const FrameCloud& cloud,
-                  const BonePrior* prior, const TrackerOptions& options);
+                  const BonePrior* prior, const TrackerOptions& options, int threshold_size);
+  // Hypotheses from the graph built last, round by round; returns how many were appended.
+  int Collect(const ActorModel& model, int bone, const FrameCloud& cloud, const BonePrior* prior,
+              const TrackerOptions& options, int max_hypotheses, int min_size,
+              std::vector<Hypothesis>* out);
   bool MakeHypothesis(const ActorModel& model, int bone, const FrameCloud& cloud,
                       std::span<const int> vertices, const BonePrior* prior,
                       const TrackerOptions& options, Hypothesis* h) const;

@@ -397,26 +397,36 @@ void SkeletonTracker::Impl::LabelPass() {
 
 void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
-  for (int pass = 0; pass < 2; ++pass) {
+  bool outlier = false;
+  for (int pass = 0; pass < 3; ++pass) {
     for (int m = 0; m < s.marker_count(); ++m) {
       a.has_target[m] = a.marker_point[m] >= 0;
       if (a.has_target[m]) a.targets[m] = cloud.point(a.marker_point[m]);
     }
     if (a.dirty || pass > 0)
       a.fit = a.fitter.Fit(a.model, a.prior, a.prior_weight, a.targets, a.has_target,
-                           std::max(2, options.fit_iterations / 2), a.params);
+                           outlier ? options.fit_iterations : std::max(2, options.fit_iterations / 2),
+                           a.params);
     a.dirty = false;
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
-    bool dropped = false;
+    double worst = 0;
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
+      if (a.marker_point[m] >= 0)
+        worst = std::max(worst, (cloud.point(a.marker_point[m]) - a.fitted_markers[m]).norm());
+    }
+    // One label far off (a point of another actor or a ghost taken for an occluded limb) drags
+    // the fit, and with it labels that are right past the reject radius: then only the worst
+    // go, and the fit runs again without them.
+    outlier = worst > 2 * options.reject_radius_m;
+    const double limit = outlier ? 0.5 * worst : options.reject_radius_m;
+    bool dropped = false;
+    for (int m = 0; m < s.marker_count(); ++m) {
       const int p = a.marker_point[m];
-      if (p < 0) continue;
-      if ((cloud.point(p) - a.fitted_markers[m]).norm() > options.reject_radius_m) {
-        cloud.Release(p);
-        a.marker_point[m] = -1;
-        dropped = true;
-      }
+      if (p < 0 || (cloud.point(p) - a.fitted_markers[m]).norm() <= limit) continue;
+      cloud.Release(p);
+      a.marker_point[m] = -1;
+      dropped = true;
     }
     if (!dropped) break;
   }

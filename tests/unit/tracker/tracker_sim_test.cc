@@ -185,17 +185,17 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head"));
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head", "walk"));
 
-// Not met yet (measured: walk 99.78 % labelled right, ghosts 99.83 % unlabelled, joint error
-// 3.4 mm; gym 99.59 %, 99.32 %, 8.6 mm; mixed 99.76 %, 99.29 %, 2.5 mm). What is left: a forearm
-// or shank seen by one or two markers below an unseen parent (the two wrist markers are a
-// symmetric pair), a ghost taken for an occluded foot marker, a walker lost for one frame while
-// the other walks through it; gym's joint error is whole arms hidden for up to a second while
-// they move, held still by the prediction. Kept, disabled, as the open requirement of the
-// skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
-INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario,
-                         ::testing::Values("walk", "gym", "mixed"));
+// Not met yet (measured: gym 99.66 % labelled right, ghosts 99.55 % unlabelled, joint error
+// 8.5 mm; mixed 99.87 %, 99.58 %, 2.5 mm). What is left (TRACKER_BREAKDOWN=1 lists it per
+// marker): hands and feet re-appearing after a whole-limb dropout further from the held
+// prediction than the label radius, single-marker hands (LFIN, RFIN) not re-acquired or
+// re-acquired late, foot markers swapped with each other for a few frames; gym's joint error
+// is whole arms hidden for up to a second while they move, held still by the prediction
+// (forearm and hand joints 20-60 mm off meanwhile). Kept, disabled, as the open requirement
+// of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
+INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario, ::testing::Values("gym", "mixed"));
 
 TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
   sim::ScenarioOptions o = Options("walk");

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <map>
 #include <random>
+#include <set>
 
 #include "calibrator/skeleton_calibrator.h"
 #include "services/formats/c3d.h"
@@ -107,6 +108,73 @@ TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
               skeleton.bone_count(), skeleton.marker_count(), rate, (long long)agree,
               (long long)present, (long long)unlabelled, (long long)tracked, trial.points.size(),
               total_us / trial.points.size());
+  EXPECT_GE(rate, 0.99);
+}
+
+
+// The tracker's side alone: the skeleton is calibrated from 85_12's own labels (steps 2-5 of the
+// calibrator on the file's trajectories, no labelling), so every model marker is known to be one
+// file label; then 85_02 is tracked from shuffled points and its labels compared. Waits on the
+// calibrator too: today CalibrateTrajectories refuses 85_12's own labels ("5 of 21 bones join
+// it nowhere", a two-marker bone whose cheapest joint costs inf mm; 85_02's: 3 of 27).
+TEST(TrackerRealData, DISABLED_TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
+  MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
+  MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
+  Result<formats::C3dFile> calibration_c3d = formats::ReadC3d(calibration_path);
+  Result<formats::C3dFile> trial_c3d = formats::ReadC3d(trial_path);
+  ASSERT_TRUE(calibration_c3d.ok()) << calibration_c3d.status().message();
+  ASSERT_TRUE(trial_c3d.ok()) << trial_c3d.status().message();
+
+  calibrator::LabelledSequence trajectories;
+  trajectories.rate_hz = calibration_c3d->point_rate_hz;
+  trajectories.frame_count = calibration_c3d->frame_count;
+  trajectories.positions.assign(calibration_c3d->point_count,
+                                std::vector<Eigen::Vector3d>(calibration_c3d->frame_count,
+                                                             calibrator::MissingPoint()));
+  for (int k = 0; k < calibration_c3d->frame_count; ++k)
+    for (int i = 0; i < calibration_c3d->point_count; ++i)
+      if (calibration_c3d->IsValid(k, i))
+        trajectories.positions[i][k] = calibration_c3d->PositionMetres(k, i);
+  Result<calibrator::SkeletonCalibration> calibrated = calibrator::CalibrateTrajectories(
+      std::move(trajectories), "85_12.c3d", calibrator::SkeletonCalibrationOptions{});
+  ASSERT_TRUE(calibrated.ok()) << calibrated.status().message();
+  model::Skeleton skeleton = calibrated->skeleton;
+  skeleton.set_name("subject85");
+  // Model marker -> file label, from the calibration itself.
+  std::map<std::string, std::string> label_of;
+  for (size_t i = 0; i < calibrated->model_marker_of.size(); ++i)
+    if (!calibrated->model_marker_of[i].empty())
+      label_of[calibrated->model_marker_of[i]] = calibration_c3d->labels[i];
+
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton});
+  ASSERT_TRUE(tracker.ok()) << tracker.status().message();
+  const Frames trial = Shuffled(trial_c3d.value(), 2);
+  TrackedFrame out;
+  int64_t present = 0, agree = 0, unlabelled = 0, modelled = 0, tracked = 0;
+  std::set<std::string> modelled_labels;
+  for (const auto& [marker, label] : label_of) modelled_labels.insert(label);
+  for (size_t k = 0; k < trial.points.size(); ++k) {
+    ASSERT_TRUE(tracker.value()->Track(trial.points[k], &out).ok());
+    tracked += out.actors[0].tracking;
+    for (size_t i = 0; i < trial.points[k].size(); ++i) {
+      const std::string& truth = trial_c3d->labels[trial.slot[k][i]];
+      ++present;
+      modelled += modelled_labels.count(truth) > 0;
+      if (out.point_actor[i] != 0) {
+        ++unlabelled;
+        continue;
+      }
+      const auto it = label_of.find(skeleton.marker(out.point_marker[i]).name);
+      agree += it != label_of.end() && it->second == truth;
+    }
+  }
+  const double rate = double(agree) / present;
+  std::printf("85_02 with a skeleton from 85_12's own labels: %d bones, %d markers (%zu file labels "
+              "modelled); labels agree %.5f (%lld of %lld present, %lld of a modelled label, %lld "
+              "unlabelled), tracked %lld of %zu frames\n",
+              skeleton.bone_count(), skeleton.marker_count(), modelled_labels.size(), rate,
+              (long long)agree, (long long)present, (long long)modelled, (long long)unlabelled,
+              (long long)tracked, trial.points.size());
   EXPECT_GE(rate, 0.99);
 }
 

@@ -395,9 +395,9 @@ void SkeletonTracker::Impl::LabelPass() {
   }
 }
 
-void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
+bool SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
-  bool outlier = false;
+  bool outlier = false, any_dropped = false;
   for (int pass = 0; pass < 3; ++pass) {
     for (int m = 0; m < s.marker_count(); ++m) {
       a.has_target[m] = a.marker_point[m] >= 0;
@@ -428,9 +428,11 @@ void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
       a.marker_point[m] = -1;
       dropped = true;
     }
+    any_dropped |= dropped;
     if (!dropped) break;
   }
   (void)actor_index;
+  return any_dropped;
 }
 
 void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
@@ -651,18 +653,24 @@ Status SkeletonTracker::Track(std::span<const Eigen::Vector3d> points, TrackedFr
   for (ActorState& a : m.actors)
     if (a.found) m.FitSelected(a);
   m.LabelPass();
+  bool dropped = false;
   for (int i = 0; i < actors; ++i)
-    if (m.actors[i].found) m.VerifyLabels(m.actors[i], i);
-  bool reacquired = false;
+    if (m.actors[i].found) dropped |= m.VerifyLabels(m.actors[i], i);
+  bool reacquired = dropped;
   for (int i = 0; i < actors; ++i)
     if (m.actors[i].found && m.Reacquire(m.actors[i], i)) {
       m.actors[i].dirty = true;
       reacquired = true;
     }
-  if (reacquired) {
+  // After re-acquisition, and once more when verification dropped labels: a fit dragged by a
+  // wrong label drops right ones with it, and those are back within the label radius once the
+  // fit has let the wrong one go.
+  for (int round = 0; round < 2 && (reacquired || round > 0); ++round) {
     m.LabelPass();
+    bool dropped = false;
     for (int i = 0; i < actors; ++i)
-      if (m.actors[i].found && m.actors[i].dirty) m.VerifyLabels(m.actors[i], i);
+      if (m.actors[i].found && m.actors[i].dirty) dropped |= m.VerifyLabels(m.actors[i], i);
+    if (!dropped) break;
   }
   for (int i = 0; i < actors; ++i) m.Finalize(m.actors[i], i);
   for (int i = 0; i < actors; ++i) {

@@ -101,7 +101,8 @@ struct SkeletonTracker::Impl {
   void FillIn(ActorState& a, int actor_index);
   void FitSelected(ActorState& a);
   void LabelPass();
-  void VerifyLabels(ActorState& a, int actor_index);
+  // Refits and drops labels far from the fit; true when it dropped any.
+  bool VerifyLabels(ActorState& a, int actor_index);
   bool Reacquire(ActorState& a, int actor_index);
   bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m,
                  const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& joint);

@@ -259,9 +259,9 @@ void Accumulate(const SyntheticFrame& f, const TrackedFrame& out, Score* s) {
   }
 }
 
-// Not met yet: 99.78 % of present markers labelled right (none wrong) against the 99.9 % asked;
-// ghosts and joint error meet their goals. Kept, disabled, as the open requirement of the
-// skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
+// Not met yet: 99.78 % of present markers labelled right (none wrong; measured again 2026-12-15)
+// against the 99.9 % asked; ghosts and joint error meet their goals. Kept, disabled, as the open
+// requirement of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
 TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
   const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3),
                                                   MakeTestSkeleton("short", 0.9, 4)};

@@ -187,8 +187,8 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head", "walk"));
 
-// Not met yet (measured: gym 99.66 % labelled right, ghosts 99.55 % unlabelled, joint error
-// 8.5 mm; mixed 99.87 %, 99.58 %, 2.5 mm). What is left (TRACKER_BREAKDOWN=1 lists it per
+// Not met yet (measured: gym 99.68 % labelled right, ghosts 99.57 % unlabelled, joint error
+// 8.5 mm; mixed 99.88 %, 99.58 %, 2.5 mm). What is left (TRACKER_BREAKDOWN=1 lists it per
 // marker): hands and feet re-appearing after a whole-limb dropout further from the held
 // prediction than the label radius, single-marker hands (LFIN, RFIN) not re-acquired or
 // re-acquired late, foot markers swapped with each other for a few frames; gym's joint error

@@ -14,7 +14,8 @@ constexpr int kMaxAlternatives = 4;
 }  // namespace
 
 void RigidCliqueSearch::BuildGraph(const ActorModel& model, int bone, const FrameCloud& cloud,
-                                   const BonePrior* prior, const TrackerOptions& options) {
+                                   const BonePrior* prior, const TrackerOptions& options,
+                                   int threshold_size) {
   const model::BoneDef& def = model.skeleton.bone(bone);
   const model::BoneDistanceTable& table = model.tables.bone(bone);
   const int n = std::min<int>(static_cast<int>(def.markers.size()), kMaxBoneMarkers);
@@ -27,8 +28,8 @@ void RigidCliqueSearch::BuildGraph(const ActorModel& model, int bone, const Fram
       accumulated_[a] += s;
       accumulated_[b] += s;
     }
-  const float threshold = static_cast<float>(options.accumulated_score_t *
-                                             (std::min(n, options.threshold_markers) - 1));
+  const float threshold = static_cast<float>(
+      options.accumulated_score_t * (std::min(n, threshold_size) - 1));
   order_.clear();
   for (int a = 0; a < c; ++a)
     if (accumulated_[a] >= threshold) order_.push_back(a);
@@ -138,16 +139,42 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
   }
   statistics_.candidates = static_cast<int>(candidates_.size());
   if (candidates_.size() < 2) return;
-  BuildGraph(model, bone, cloud, prior, options);
+  // A candidate of a clique of k markers has k - 1 partners, and T_n asks for the support of
+  // threshold_markers. A three-marker foot seen by two has one partner, whose score is below 1
+  // as soon as the distance is off by noise, so T_3 cuts the pair: a bone that yields nothing
+  // is searched again with the threshold of the smallest clique asked for. What that finds is
+  // weak evidence (a pair of points can be a ghost pair, or the bone's pair swapped), so only
+  // cliques where the prediction puts the markers are kept.
+  const int threshold_size = std::min(n, options.threshold_markers);
+  BuildGraph(model, bone, cloud, prior, options, threshold_size);
+  const size_t first = out->size();
+  const int made = Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
+  if (made > 0 || min_size >= threshold_size || !prior) return;
+  BuildGraph(model, bone, cloud, prior, options, min_size);
+  Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
+  out->erase(std::remove_if(out->begin() + first, out->end(),
+                            [&](const Hypothesis& h) {
+                              return h.prediction_rms_m > options.stale_prediction_m;
+                            }),
+             out->end());
+}
 
+int RigidCliqueSearch::Collect(const ActorModel& model, int bone, const FrameCloud& cloud,
+                               const BonePrior* prior, const TrackerOptions& options,
+                               int max_hypotheses, int min_size, std::vector<Hypothesis>* out) {
+  const model::BoneDef& def = model.skeleton.bone(bone);
+  const int n = std::min<int>(static_cast<int>(def.markers.size()), kMaxBoneMarkers);
   VertexSet allowed = graph_.AllVertices();
-  std::array<int, kMaxBoneMarkers> points{};
+  std::array<int, kMaxBoneMarkers> points{}, markers{};
   int made = 0;
   for (int round = 0; round < max_hypotheses && made < max_hypotheses; ++round) {
     const int size = solver_.Solve(graph_, allowed, n);
     if (size < min_size) break;
     const std::span<const int> clique = solver_.clique();
-    for (int k = 0; k < size; ++k) points[k] = vertex_point_[clique[k]];
+    for (int k = 0; k < size; ++k) {
+      points[k] = vertex_point_[clique[k]];
+      markers[k] = vertex_marker_[clique[k]];
+    }
     // Every labelling of these points that is a clique too.
     for (int k = 0; k < size; ++k) {
       point_vertex_count_[k] = 0;
@@ -166,10 +193,39 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
         ++made;
       }
     }
+    // The cliques that share all but one point with this one: a ghost that happens to match the
+    // bone's distances makes a clique as large as the true one, the solver may return either,
+    // and removing every point of the first would lose the other (a two-marker bone whose true
+    // pair shares its first marker with the ghost's). While tracking, the scores against the
+    // prediction choose between them; a point close to where its marker is predicted is no
+    // ghost (those lie 2 cm and more from any marker), so only the others are left out in turn.
+    const double stale2 = options.stale_prediction_m * options.stale_prediction_m;
+    if (prior)
+      for (int k = 0; k < size && made < max_hypotheses; ++k) {
+        if ((cloud.point(points[k]) - prior->markers[def.markers[markers[k]]]).squaredNorm() <= stale2)
+          continue;
+        VertexSet without = allowed;
+        for (int v = 0; v < graph_.size(); ++v)
+          if (vertex_point_[v] == points[k]) without.Remove(v);
+        const int other = solver_.Solve(graph_, without, n);
+        if (other < std::max(min_size, size - 1)) continue;
+        const std::span<const int> variant = solver_.clique();
+        // One disjoint from this clique is for the next round to find.
+        bool shares = false;
+        for (int j = 0; j < other && !shares; ++j)
+          shares = std::find(points.begin(), points.begin() + size, vertex_point_[variant[j]]) !=
+                   points.begin() + size;
+        Hypothesis h;
+        if (shares && MakeHypothesis(model, bone, cloud, variant, prior, options, &h)) {
+          out->push_back(h);
+          ++made;
+        }
+      }
     for (int v = 0; v < graph_.size(); ++v)
       for (int k = 0; k < size; ++k)
         if (vertex_point_[v] == points[k]) allowed.Remove(v);
   }
+  return made;
 }
 
 }  // namespace mocap::tracker

@@ -22,6 +22,21 @@ bool IsRotationVector(const model::BoneDef& bone) {
   return bone.joint == v1::JOINT_TYPE_BALL || bone.joint == v1::JOINT_TYPE_FREE;
 }
 
+// Rotation vectors are kept continuous from frame to frame so that smoothing never sees a jump
+// at the angle pi; an actor walking in circles then turns its root's vector ever longer, and
+// near 2 pi (the identity again) a small turn moves the vector's components by radians, which
+// the smoothing extrapolates into nonsense. Past 1.5 pi the vector is taken back to the
+// equivalent one shorter than pi (hysteresis: it comes back at 0.5 pi). True when it was.
+bool RewrapRotationVector(const model::BoneDef& bone, double* params) {
+  if (!IsRotationVector(bone)) return false;
+  double* v = params + bone.first_parameter + (bone.joint == v1::JOINT_TYPE_FREE ? 3 : 0);
+  const double angle = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (angle <= 1.5 * M_PI) return false;
+  const double scale = (angle - 2 * M_PI) / angle;
+  for (int k = 0; k < 3; ++k) v[k] *= scale;
+  return true;
+}
+
 }  // namespace
 
 // --- 1. prediction --------------------------------------------------------------------------
@@ -380,32 +395,44 @@ void SkeletonTracker::Impl::LabelPass() {
   }
 }
 
-void SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
+bool SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
-  for (int pass = 0; pass < 2; ++pass) {
+  bool outlier = false, any_dropped = false;
+  for (int pass = 0; pass < 3; ++pass) {
     for (int m = 0; m < s.marker_count(); ++m) {
       a.has_target[m] = a.marker_point[m] >= 0;
       if (a.has_target[m]) a.targets[m] = cloud.point(a.marker_point[m]);
     }
     if (a.dirty || pass > 0)
       a.fit = a.fitter.Fit(a.model, a.prior, a.prior_weight, a.targets, a.has_target,
-                           std::max(2, options.fit_iterations / 2), a.params);
+                           outlier ? options.fit_iterations : std::max(2, options.fit_iterations / 2),
+                           a.params);
     a.dirty = false;
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
-    bool dropped = false;
+    double worst = 0;
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
-      const int p = a.marker_point[m];
-      if (p < 0) continue;
-      if ((cloud.point(p) - a.fitted_markers[m]).norm() > options.reject_radius_m) {
-        cloud.Release(p);
-        a.marker_point[m] = -1;
-        dropped = true;
-      }
+      if (a.marker_point[m] >= 0)
+        worst = std::max(worst, (cloud.point(a.marker_point[m]) - a.fitted_markers[m]).norm());
     }
+    // One label far off (a point of another actor or a ghost taken for an occluded limb) drags
+    // the fit, and with it labels that are right past the reject radius: then only the worst
+    // go, and the fit runs again without them.
+    outlier = worst > 2 * options.reject_radius_m;
+    const double limit = outlier ? 0.5 * worst : options.reject_radius_m;
+    bool dropped = false;
+    for (int m = 0; m < s.marker_count(); ++m) {
+      const int p = a.marker_point[m];
+      if (p < 0 || (cloud.point(p) - a.fitted_markers[m]).norm() <= limit) continue;
+      cloud.Release(p);
+      a.marker_point[m] = -1;
+      dropped = true;
+    }
+    any_dropped |= dropped;
     if (!dropped) break;
   }
   (void)actor_index;
+  return any_dropped;
 }
 
 void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
@@ -439,7 +466,9 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
         a.params[bone.first_parameter + k] = a.predicted[bone.first_parameter + k];
     a.unseen_frames[b] = a.bone_seen[b] ? 0 : a.unseen_frames[b] + 1;
     // A joint seen again after a gap jumps to where it went meanwhile: that jump is no velocity.
-    const bool regained = a.chain_seen[b] && a.chain_unseen_frames[b] > 0;
+    // So does a rotation vector taken back to the short way round.
+    const bool rewrapped = RewrapRotationVector(bone, a.params.data());
+    const bool regained = (a.chain_seen[b] && a.chain_unseen_frames[b] > 0) || rewrapped;
     a.chain_unseen_frames[b] = a.chain_seen[b] ? 0 : a.chain_unseen_frames[b] + 1;
     for (int k = 0; k < model::JointParameterCount(bone.joint); ++k) {
       auto& smoother = a.smoothers[bone.first_parameter + k];
@@ -624,18 +653,24 @@ Status SkeletonTracker::Track(std::span<const Eigen::Vector3d> points, TrackedFr
   for (ActorState& a : m.actors)
     if (a.found) m.FitSelected(a);
   m.LabelPass();
+  bool dropped = false;
   for (int i = 0; i < actors; ++i)
-    if (m.actors[i].found) m.VerifyLabels(m.actors[i], i);
-  bool reacquired = false;
+    if (m.actors[i].found) dropped |= m.VerifyLabels(m.actors[i], i);
+  bool reacquired = dropped;
   for (int i = 0; i < actors; ++i)
     if (m.actors[i].found && m.Reacquire(m.actors[i], i)) {
       m.actors[i].dirty = true;
       reacquired = true;
     }
-  if (reacquired) {
+  // After re-acquisition, and once more when verification dropped labels: a fit dragged by a
+  // wrong label drops right ones with it, and those are back within the label radius once the
+  // fit has let the wrong one go.
+  for (int round = 0; round < 2 && (reacquired || round > 0); ++round) {
     m.LabelPass();
+    bool dropped = false;
     for (int i = 0; i < actors; ++i)
-      if (m.actors[i].found && m.actors[i].dirty) m.VerifyLabels(m.actors[i], i);
+      if (m.actors[i].found && m.actors[i].dirty) dropped |= m.VerifyLabels(m.actors[i], i);
+    if (!dropped) break;
   }
   for (int i = 0; i < actors; ++i) m.Finalize(m.actors[i], i);
   for (int i = 0; i < actors; ++i) {

@@ -8,6 +8,7 @@ add_library(mocap_calibrator STATIC
   marker_clustering.cc
   bone_motion.cc
   joint_estimation.cc
+  chain_refinement.cc
   skeleton_parameters.cc
   template_matching.cc
   skeleton_calibrator.cc

@@ -541,11 +541,50 @@ double RotationSpread(const BoneMotion& fa, const BoneMotion& fb, double* second
   return std::sqrt(std::max(0.0, eig.eigenvalues()(2)));
 }
 
+// The direction in which the data leave a joint centre free. Seen from the parent's frame, every
+// marker of the child stays at a constant distance from the centre; the Gauss-Newton matrix of
+// those distances' variances about `centre` has one small eigenvalue for a hinge (any point of
+// its axis keeps the distances) and none for a ball joint. Returns sqrt(smallest / middle
+// eigenvalue), `axis` the free direction in the parent's frame; -1 with too few frames. Uses
+// the child's markers only, never a frame built from this joint's own centre.
+double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
+                     const std::vector<int>& child_markers, const Eigen::Vector3d& centre,
+                     Eigen::Vector3d* axis) {
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  int used = 0;
+  for (int m : child_markers) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+    int n = 0;
+    for (int f = 0; f < s.frame_count; ++f) {
+      if (!parent.valid[f] || !s.present(m, f)) continue;
+      const Eigen::Vector3d d = centre - parent.world_from_local[f].inverse() * s.positions[m][f];
+      if (d.norm() < 1e-6) continue;
+      const Eigen::Vector3d g = d.normalized();
+      sum += g;
+      outer += g * g.transpose();
+      ++n;
+    }
+    if (n < 20) continue;
+    const Eigen::Vector3d mean = sum / n;
+    h += outer / n - mean * mean.transpose();
+    ++used;
+  }
+  if (used == 0) return -1;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(h);
+  *axis = eig.eigenvectors().col(0);
+  return std::sqrt(std::max(0.0, eig.eigenvalues()(0)) / std::max(1e-12, eig.eigenvalues()(1)));
+}
+
 // A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
-// Where the joint has a parent joint P and one child joint D, its centre goes to the point of
-// the axis nearest the line P-D in the frame where the limb is straightest (the T-pose): limbs
-// are straight there, hip, knee and ankle centres on one line.
-void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstimationOptions& o,
+// A joint is taken for a hinge when the child's markers leave its centre free along one
+// direction and that direction is its main rotation axis (FreeDirection; the spread of the
+// rotations alone cannot tell a knee seen through soft tissue from a hip that mostly flexed).
+// Where it has a parent joint P and one child joint D, its centre goes to the point of the axis
+// nearest the line P-D in the frames where the limb is straightest (the T-pose): limbs are
+// straight there, hip, knee and ankle centres on one line (the leg's mechanical axis).
+void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>& bones,
+                       const std::vector<BoneMotion>& frame_of, const JointEstimationOptions& o,
                        GrownStructure* out) {
   auto& joints = out->joints;
   for (size_t k = 0; k < joints.size(); ++k) {
@@ -568,13 +607,25 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
     for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
       if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
     if (frames.size() < 20) continue;
-    const size_t step = std::max<size_t>(1, frames.size() / 400);
-    double s1 = 0;
-    Eigen::Vector3d u;
-    RotationSpread(fa, fb, &s1, &u);
-    if (s0 < 0.15 || s1 > o.hinge_ratio * s0) continue;
-    int n = 0;
-    for (size_t i = 0; i < frames.size(); i += step) ++n;
+    // The solved centre in a's present frame (a may have gained virtual markers since).
+    Eigen::Vector3d solved = Eigen::Vector3d::Zero();
+    int seen = 0;
+    for (int f : frames)
+      if (IsPresent(joints[k].world[f])) {
+        solved += fa.world_from_local[f].inverse() * joints[k].world[f];
+        ++seen;
+      }
+    if (seen < 20) continue;
+    solved /= seen;
+    Eigen::Vector3d u = Eigen::Vector3d::UnitX();
+    const double freedom = FreeDirection(s, fa, bones[b].markers, solved, &u);
+    Eigen::Vector3d u_rot = Eigen::Vector3d::UnitX();
+    RotationSpread(fa, fb, nullptr, &u_rot);
+    // A hinge leaves its centre free along its rotation axis; a ball joint that mostly swung
+    // about one axis (a hip in a gym motion) may have a weak direction, but not that one.
+    if (s0 < 0.15 || freedom < 0 || freedom > o.hinge_ratio ||
+        std::abs(u.dot(u_rot)) < std::cos(o.hinge_axis_tolerance_rad))
+      continue;
     // The straightest frame of P - centre - D.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;
@@ -590,34 +641,29 @@ void PlaceHingeCentres(const std::vector<BoneMotion>& frame_of, const JointEstim
       }
     }
     if (straight < 0) continue;
-    const Eigen::Isometry3d local = fa.world_from_local[straight].inverse();
-    const Eigen::Vector3d c = local * wc[straight], p = local * wp[straight],
-                          d2 = local * wd[straight] - p;
-    // Closest point of the line c + s u to the line p + t d2.
-    const Eigen::Vector3d w0 = c - p;
-    const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
-    const double denom = cc - bb * bb;
-    if (denom < 1e-9) continue;
-    const double shift = std::clamp((bb * ee - cc * dd) / denom, -o.max_hinge_shift_m,
-                                    o.max_hinge_shift_m);
-    // Only where the data leave the point free: the shifted centre must stay as fixed in b's
-    // frame as the solved one (a ball joint that mostly swung about one axis fixes it).
-    auto spread_in_b = [&](const Eigen::Vector3d& centre) {
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      double sq = 0;
-      int count = 0;
-      for (size_t i = 0; i < frames.size(); i += step) {
-        const int f = frames[i];
-        const Eigen::Vector3d in_b =
-            fb.world_from_local[f].inverse() * (fa.world_from_local[f] * centre);
-        sum += in_b;
-        sq += in_b.squaredNorm();
-        ++count;
-      }
-      const Eigen::Vector3d mean = sum / count;
-      return std::sqrt(std::max(0.0, sq / count - mean.squaredNorm()));
-    };
-    if (spread_in_b(c + shift * u) > spread_in_b(c) + o.hinge_tolerance_m) continue;
+    // Closest point of the axis solved + s u to the line P-D, averaged over the frames nearly as
+    // straight as the straightest (one frame carries its soft-tissue error whole).
+    double shift_sum = 0;
+    int straight_frames = 0;
+    for (int f : frames) {
+      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
+      const double r = (wp[f] - wd[f]).norm() / ((wp[f] - wc[f]).norm() + (wc[f] - wd[f]).norm());
+      if (r < best - o.straight_tolerance) continue;
+      const Eigen::Isometry3d local = fa.world_from_local[f].inverse();
+      const Eigen::Vector3d p = local * wp[f], d2 = local * wd[f] - p;
+      const Eigen::Vector3d w0 = solved - p;
+      const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
+      const double denom = cc - bb * bb;
+      if (denom < 1e-9) continue;
+      shift_sum += (bb * ee - cc * dd) / denom;
+      ++straight_frames;
+    }
+    if (straight_frames == 0) continue;
+    // The solved centre moves by `shift` along u, from where it was in each frame.
+    const Eigen::Vector3d target = solved + std::clamp(shift_sum / straight_frames,
+                                                       -o.max_hinge_shift_m,
+                                                       o.max_hinge_shift_m) * u;
+    const double shift = (target - solved).dot(u);
     for (int f = 0; f < static_cast<int>(wc.size()); ++f)
       if (IsPresent(joints[k].world[f]) && fa.valid[f])
         joints[k].world[f] += shift * (fa.world_from_local[f].linear() * u);
@@ -717,7 +763,8 @@ GrownStructure GrowStructure(const LabelledSequence& sequence,
   }
   for (int b = 0; b < n; ++b)
     if (!in_tree[b]) out.unattached.push_back(b);
-  PlaceHingeCentres(frame_of, options, &out);
+  if (options.refine_chains) RefineChains(sequence, bones, options.chains, &frame_of, &out.joints);
+  PlaceHingeCentres(sequence, bones, frame_of, options, &out);
   return out;
 }
 

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "calibrator/bone_motion.h"
+#include "calibrator/chain_refinement.h"
 #include "calibrator/marker_sequence.h"
 
 namespace mocap::calibrator {
@@ -44,14 +45,25 @@ struct JointEstimationOptions {
   // Relative motion (RMS, metres) a one- or two-marker bone's markers must show in the parent's
   // frame for their sphere fit to count at full weight; below it the cost grows quadratically.
   double min_relative_motion_m = 0.015;
-  // A joint whose relative rotations spread off their main axis by less than this ratio is a
-  // hinge, and its centre is placed on the axis (GrowStructure).
-  double hinge_ratio = 0.45;
-  // ... and whose centre, moved along the axis onto the limb line, stays fixed in the child's
-  // frame within this much more (RMS, metres) than the solved centre: the data do not fix it.
-  double hinge_tolerance_m = 0.006;
+  // A joint is a hinge, and its centre is placed on the limb line (GrowStructure), when the
+  // data leave the centre free along one direction: the child's markers, seen from the parent,
+  // keep their distances to every point of that line. `hinge_ratio` bounds how much less that
+  // direction is determined than the next (the square root of their Gauss-Newton eigenvalues;
+  // soft tissue keeps it above zero: 0.15-0.29 for the studio's knees and elbows with 2 mm
+  // wobble, 0.36-0.73 for its hips).
+  double hinge_ratio = 0.34;
+  // ... and the free direction must be the joint's main rotation axis within this angle
+  // (radians): a ball joint that mostly swung about one axis may be weak along another.
+  double hinge_axis_tolerance_rad = 0.4;
+  // Frames whose straightness (|P-D| / (|P-C| + |C-D|) of the limb's joints) is within this of
+  // the straightest frame's place the hinge centre on the limb line together.
+  double straight_tolerance = 0.002;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
+  // The all-frame solve of limb sections made of bones without frames of their own
+  // (chain_refinement.h), after the structure is grown; false: each joint as solved alone.
+  bool refine_chains = false;
+  ChainRefinementOptions chains;
 };
 
 // The joint between bones a and b.

@@ -2,7 +2,9 @@
 // (synthetic_gym.h), points shuffled every frame, with noise, dropouts and ghosts.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <iostream>
@@ -261,11 +263,54 @@ LabelledSequence TruthTrajectories(const GymSequence& gym) {
   return s;
 }
 
+// Per joint: the error split into its constant part in the truth parent's frame (a centre
+// misplaced on the bone: x forward, y left, z up at rest) and what varies from frame to frame.
+std::string ErrorInParentFrames(const GymSequence& gym, const SkeletonCalibration& c) {
+  std::string out;
+  if (gym.frames.empty()) return out;
+  char line[200];
+  for (const auto& j : c.joints) {
+    const int tb = gym.truth.FindBone(j.bone);
+    if (tb < 0 || gym.truth.bone(tb).parent < 0) continue;
+    const int tp = gym.truth.bone(tb).parent;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double sq = 0;
+    int n = 0;
+    for (size_t f = 0; f < j.world.size(); ++f)
+      if (IsPresent(j.world[f])) {
+        const Eigen::Vector3d e = gym.frames[tp][f].linear().transpose() *
+                                  (j.world[f] - gym.joints[tb][f]);
+        sum += e;
+        sq += e.squaredNorm();
+        ++n;
+      }
+    if (n == 0) continue;
+    const Eigen::Vector3d bias = sum / n;
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (size_t f = 0; f < j.world.size(); ++f) {
+      const Eigen::AngleAxisd r(gym.frames[tp][f].linear().transpose() * gym.frames[tb][f].linear());
+      const Eigen::Vector3d v = r.angle() * r.axis();
+      scatter += v * v.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / j.world.size());
+    const Eigen::Vector3d spread = eig.eigenvalues().cwiseMax(0).cwiseSqrt();
+    const double varying = std::sqrt(std::max(0.0, sq / n - bias.squaredNorm()));
+    std::snprintf(line, sizeof line,
+                  "  %-14s bias (%6.1f %6.1f %6.1f) mm, varying %5.1f mm; rotation spread %.2f "
+                  "%.2f %.2f rad\n",
+                  j.bone.c_str(), bias.x() * 1000, bias.y() * 1000, bias.z() * 1000,
+                  varying * 1000, spread[2], spread[1], spread[0]);
+    out += line;
+  }
+  return out;
+}
+
 void Print(const GymSequence& gym, const SkeletonCalibration& c, const Accuracy& a) {
   std::cout << "truth: " << TreeText(gym.truth) << "\nfound: " << TreeText(c.skeleton)
             << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
             << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
-            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n";
+            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n"
+            << ErrorInParentFrames(gym, c);
   for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
 }
 

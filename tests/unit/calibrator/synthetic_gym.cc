@@ -169,8 +169,14 @@ Result<GymSequence> MakeStudioGym(const sim::ScenarioOptions& options) {
   out.clouds.declared_points = actor.marker_count();
   const int frames = scenario->frame_count;
   out.joints.assign(actor.bone_count(), std::vector<Eigen::Vector3d>(frames));
+  out.frames.assign(actor.bone_count(), std::vector<Eigen::Isometry3d>(frames));
+  std::vector<Eigen::Isometry3d> world_from_bone;
   for (int f = 0; f < frames; ++f) {
-    for (int b = 0; b < actor.bone_count(); ++b) out.joints[b][f] = actor.JointCentre(f, b);
+    model::ForwardKinematics(out.truth, actor.Parameters(f), &world_from_bone);
+    for (int b = 0; b < actor.bone_count(); ++b) {
+      out.joints[b][f] = actor.JointCentre(f, b);
+      out.frames[b][f] = world_from_bone[b];
+    }
     std::vector<Eigen::Vector3d> points;
     std::vector<int> labels;
     for (const sim::ObservedPoint& p : scenario->observed[f]) {

@@ -43,6 +43,8 @@ struct GymSequence {
   std::vector<std::vector<int>> labels;
   // joints[b][f]: world position of bone b's joint (its frame origin).
   std::vector<std::vector<Eigen::Vector3d>> joints;
+  // frames[b][f]: world_from_bone of bone b (the studio's gym only; empty otherwise).
+  std::vector<std::vector<Eigen::Isometry3d>> frames;
 };
 
 GymSequence MakeGymSequence(const GymOptions& options);

@@ -674,6 +674,30 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
 
 }  // namespace
 
+// A rigid leaf bone attached to a bone of one or two markers (a foot to a shin): the parent's
+// frame is built from joint centres found before (the shin's from its knee), whose errors would
+// bend it, and no limb line places the joint. The centre is solved again fixed in the child's
+// own frame, at constant distances from the parent's own markers.
+void ChildCarriesLeafJoints(const LabelledSequence& work, const std::vector<BoneMotion>& bones,
+                            const JointEstimationOptions& options, GrownStructure* out) {
+  for (JointEstimate& joint : out->joints) {
+    const int ba = joint.bone_a, bb = joint.bone_b;
+    if (bones[ba].rigid || bones[ba].markers.size() < 2 || !bones[bb].rigid) continue;
+    const bool leaf = std::none_of(out->joints.begin(), out->joints.end(),
+                                   [&](const JointEstimate& j) { return j.bone_a == bb; });
+    if (!leaf) continue;
+    const std::vector<int> frames =
+        DiverseSamples(work, bones[bb], bones[ba], options.sample_frames);
+    const JointEstimate sample = SolveJoint(work, bones[ba], bones[bb], frames, options);
+    if (!sample.feasible || !std::isfinite(sample.cost_m)) continue;
+    JointEstimate own = SolveJointAllFrames(work, bones[ba], bones[bb], options, sample);
+    if (!own.feasible || !std::isfinite(own.cost_m)) continue;
+    own.bone_a = ba;
+    own.bone_b = bb;
+    joint = std::move(own);
+  }
+}
+
 GrownStructure GrowStructure(const LabelledSequence& sequence,
                              const std::vector<BoneMotion>& bones,
                              const JointEstimationOptions& options, double max_cost_m) {
@@ -763,6 +787,7 @@ GrownStructure GrowStructure(const LabelledSequence& sequence,
   }
   for (int b = 0; b < n; ++b)
     if (!in_tree[b]) out.unattached.push_back(b);
+  if (options.child_carries_joint) ChildCarriesLeafJoints(work, bones, options, &out);
   if (options.refine_chains) RefineChains(sequence, bones, options.chains, &frame_of, &out.joints);
   PlaceHingeCentres(sequence, bones, frame_of, options, &out);
   return out;

@@ -49,17 +49,22 @@ struct JointEstimationOptions {
   // data leave the centre free along one direction: the child's markers, seen from the parent,
   // keep their distances to every point of that line. `hinge_ratio` bounds how much less that
   // direction is determined than the next (the square root of their Gauss-Newton eigenvalues;
-  // soft tissue keeps it above zero: 0.15-0.29 for the studio's knees and elbows with 2 mm
+  // soft tissue keeps it above zero: 0.15-0.43 for the studio's knees and elbows with 2 mm
   // wobble, 0.36-0.73 for its hips).
-  double hinge_ratio = 0.34;
+  double hinge_ratio = 0.5;
   // ... and the free direction must be the joint's main rotation axis within this angle
-  // (radians): a ball joint that mostly swung about one axis may be weak along another.
-  double hinge_axis_tolerance_rad = 0.4;
+  // (radians): a ball joint that mostly swung about one axis may be weak along another (the
+  // studio's knees and elbows: within 0.22; its hips: 0.7 or more).
+  double hinge_axis_tolerance_rad = 0.3;
   // Frames whose straightness (|P-D| / (|P-C| + |C-D|) of the limb's joints) is within this of
   // the straightest frame's place the hinge centre on the limb line together.
   double straight_tolerance = 0.002;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
+  // Whether a rigid leaf bone attached to a bone of one or two markers (a foot to a shin)
+  // carries the joint centre in its own frame, solved against the parent's own markers, rather
+  // than in the parent's frame built from earlier joint centres (GrowStructure).
+  bool child_carries_joint = true;
   // The all-frame solve of limb sections made of bones without frames of their own
   // (chain_refinement.h), after the structure is grown; false: each joint as solved alone.
   bool refine_chains = false;

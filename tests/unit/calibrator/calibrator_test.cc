@@ -150,6 +150,7 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
       const double mine = model::ToEigen(
           c.skeleton.ToProto().bones(c.skeleton.FindBone(j.bone)).rest_offset()).norm();
       a.worst_length_error = std::max(a.worst_length_error, std::abs(mine - truth) / truth);
+      a.per_joint += " (length " + std::to_string(100 * (mine - truth) / truth) + " %)";
     }
   }
   a.joint_rms_m = n ? std::sqrt(sq / n) : 1e9;
@@ -341,13 +342,15 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 9.0-30.5 mm RMS over all joints (Full41Seed1 11.3, Seed2 10.8, Seed3
-// 9.0, NoLeftArmSeed5 30.5, NoRightLegSeed6 9.2) and worst bone length 1.9-3.1 % instead of 3 mm
-// and 1 %. Per joint: neck, shoulders, wrists 2-7 mm and hips 3-16 mm; knees 8-23 mm (one
-// left knee 99 mm), elbows 8-12 mm and ankles 7-37 mm: the joints between bones of two markers,
-// whose frames (two markers plus the parent's joint centre) the 2 mm skin wobble shakes, and the
-// hinges whose centre along the axis is set from the limb line. Without wobble Full41Seed1 gives
-// 3.9 mm and 0.2 %.
+// Not met: joint centres 5.9-8.3 mm RMS over all joints (Full41Seed1 8.3, Seed2 6.6, Seed3 5.9,
+// NoLeftArmSeed5 7.5, NoRightLegSeed6 7.5; before the hinge and ankle work 9.0-30.5) and worst
+// bone length 2.2-3.1 % instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, wrists 3-11,
+// hips 3-13, spine 3.5-7, knees 7-12, elbows 6-9, ankles 8-22 mm; the worst lengths are the
+// shins (+2-3 %: the ankle sits too far down the shin) and the spine-to-shoulder offsets
+// (0.1-3 %). The errors are the 2 mm soft-tissue wobble: it is slow (0.3-2.5 Hz) while each
+// joint group moves for 2-2.5 s, so few of its cycles average out, and joints with a small range
+// (spine 0.2 rad, ankles 0.13 and 0.09 rad) turn it into centimetres. Without wobble the same
+// bodies give 0.9-1.3 mm and 0.3 % (Full41Seed2 then mis-clusters a foot).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(accuracy_.joint_rms_m, 0.003);

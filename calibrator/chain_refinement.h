@@ -12,6 +12,12 @@
 // joints, and each joint on every bone of the limb. Bones with three or more markers keep the
 // frames their markers give; what the data leave free (a hinge's centre along its axis, a bone
 // hidden in a frame) is held by weak priors towards the start.
+//
+// Off by default (JointEstimationOptions::refine_chains). Measured on the studio's gym (full41,
+// seed 1): without soft tissue it brings the ankles from 10-12 mm to 1-4 mm, but with the 2 mm
+// wobble the per-frame poses of a section go wrong where its markers are hidden (hips 10-20 mm
+// per frame) and the solve takes 7-60 s instead of well under one, so the calibrator solves a
+// foot on a shin in the foot's own frame instead (GrowStructure).
 #pragma once
 
 #include <vector>

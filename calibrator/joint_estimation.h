@@ -121,8 +121,10 @@ struct SkeletonStructure {
 // fixed in the inside bone (a sphere fit, weighted by how far the markers sweep). The joint is
 // then solved over all frames, and a bone with one or two markers gets a frame from them plus
 // the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
-// `max_cost_m` stay out. A hinge's centre, which the data leave free along its axis, is put on
-// the line between its neighbouring joints in the frame where that limb is straightest.
+// `max_cost_m` stay out. A hinge (the child's markers leave the centre free along the main
+// rotation axis) has its centre put on the line between its neighbouring joints in the frames
+// where that limb is straightest. A rigid leaf on a bone of one or two markers (a foot on a
+// shin) carries its joint in its own frame, fitted to the parent's own markers.
 struct GrownStructure {
   int root = -1;
   // In the order attached: bone_a is in the tree (the parent), bone_b the bone attached; every

@@ -664,9 +664,20 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
                                                        -o.max_hinge_shift_m,
                                                        o.max_hinge_shift_m) * u;
     const double shift = (target - solved).dot(u);
-    for (int f = 0; f < static_cast<int>(wc.size()); ++f)
-      if (IsPresent(joints[k].world[f]) && fa.valid[f])
+    // The axis in b's frame too: a child with markers enough for a frame of its own (a forearm)
+    // turns it with less soft-tissue noise than a parent framed by two markers and joints.
+    Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
+    for (int f : frames) u_b += fb.world_from_local[f].linear().transpose() *
+                                (fa.world_from_local[f].linear() * u);
+    const bool child_turns = bones[b].rigid && u_b.norm() > 0.5 * frames.size();
+    u_b.normalize();
+    for (int f = 0; f < static_cast<int>(wc.size()); ++f) {
+      if (!IsPresent(joints[k].world[f])) continue;
+      if (child_turns && fb.valid[f])
+        joints[k].world[f] += shift * (fb.world_from_local[f].linear() * u_b);
+      else if (fa.valid[f])
         joints[k].world[f] += shift * (fa.world_from_local[f].linear() * u);
+    }
     joints[k].centre_in_a += shift * u;
     joints[k].hinge = true;
   }

@@ -342,10 +342,10 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 5.9-8.3 mm RMS over all joints (Full41Seed1 8.3, Seed2 6.6, Seed3 5.9,
-// NoLeftArmSeed5 7.5, NoRightLegSeed6 7.5; before the hinge and ankle work 9.0-30.5) and worst
+// Not met: joint centres 5.8-8.2 mm RMS over all joints (Full41Seed1 8.2, Seed2 6.5, Seed3 5.8,
+// NoLeftArmSeed5 7.5, NoRightLegSeed6 7.4; before the hinge and ankle work 9.0-30.5) and worst
 // bone length 2.2-3.1 % instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, wrists 3-11,
-// hips 3-13, spine 3.5-7, knees 7-12, elbows 6-9, ankles 8-22 mm; the worst lengths are the
+// hips 3-13, spine 3.5-7, knees 7-12, elbows 5-8, ankles 8-22 mm; the worst lengths are the
 // shins (+2-3 %: the ankle sits too far down the shin) and the spine-to-shoulder offsets
 // (0.1-3 %). The errors are the 2 mm soft-tissue wobble: it is slow (0.3-2.5 Hz) while each
 // joint group moves for 2-2.5 s, so few of its cycles average out, and joints with a small range

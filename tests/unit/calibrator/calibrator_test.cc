@@ -2,7 +2,9 @@
 // (synthetic_gym.h), points shuffled every frame, with noise, dropouts and ghosts.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <iostream>
@@ -148,6 +150,7 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
       const double mine = model::ToEigen(
           c.skeleton.ToProto().bones(c.skeleton.FindBone(j.bone)).rest_offset()).norm();
       a.worst_length_error = std::max(a.worst_length_error, std::abs(mine - truth) / truth);
+      a.per_joint += " (length " + std::to_string(100 * (mine - truth) / truth) + " %)";
     }
   }
   a.joint_rms_m = n ? std::sqrt(sq / n) : 1e9;
@@ -261,11 +264,54 @@ LabelledSequence TruthTrajectories(const GymSequence& gym) {
   return s;
 }
 
+// Per joint: the error split into its constant part in the truth parent's frame (a centre
+// misplaced on the bone: x forward, y left, z up at rest) and what varies from frame to frame.
+std::string ErrorInParentFrames(const GymSequence& gym, const SkeletonCalibration& c) {
+  std::string out;
+  if (gym.frames.empty()) return out;
+  char line[200];
+  for (const auto& j : c.joints) {
+    const int tb = gym.truth.FindBone(j.bone);
+    if (tb < 0 || gym.truth.bone(tb).parent < 0) continue;
+    const int tp = gym.truth.bone(tb).parent;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double sq = 0;
+    int n = 0;
+    for (size_t f = 0; f < j.world.size(); ++f)
+      if (IsPresent(j.world[f])) {
+        const Eigen::Vector3d e = gym.frames[tp][f].linear().transpose() *
+                                  (j.world[f] - gym.joints[tb][f]);
+        sum += e;
+        sq += e.squaredNorm();
+        ++n;
+      }
+    if (n == 0) continue;
+    const Eigen::Vector3d bias = sum / n;
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (size_t f = 0; f < j.world.size(); ++f) {
+      const Eigen::AngleAxisd r(gym.frames[tp][f].linear().transpose() * gym.frames[tb][f].linear());
+      const Eigen::Vector3d v = r.angle() * r.axis();
+      scatter += v * v.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / j.world.size());
+    const Eigen::Vector3d spread = eig.eigenvalues().cwiseMax(0).cwiseSqrt();
+    const double varying = std::sqrt(std::max(0.0, sq / n - bias.squaredNorm()));
+    std::snprintf(line, sizeof line,
+                  "  %-14s bias (%6.1f %6.1f %6.1f) mm, varying %5.1f mm; rotation spread %.2f "
+                  "%.2f %.2f rad\n",
+                  j.bone.c_str(), bias.x() * 1000, bias.y() * 1000, bias.z() * 1000,
+                  varying * 1000, spread[2], spread[1], spread[0]);
+    out += line;
+  }
+  return out;
+}
+
 void Print(const GymSequence& gym, const SkeletonCalibration& c, const Accuracy& a) {
   std::cout << "truth: " << TreeText(gym.truth) << "\nfound: " << TreeText(c.skeleton)
             << "\njoint RMS " << a.joint_rms_m * 1000 << " mm, worst length error "
             << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
-            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n";
+            << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n"
+            << ErrorInParentFrames(gym, c);
   for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
 }
 
@@ -296,13 +342,15 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 9.0-30.5 mm RMS over all joints (Full41Seed1 11.3, Seed2 10.8, Seed3
-// 9.0, NoLeftArmSeed5 30.5, NoRightLegSeed6 9.2) and worst bone length 1.9-3.1 % instead of 3 mm
-// and 1 %. Per joint: neck, shoulders, wrists 2-7 mm and hips 3-16 mm; knees 8-23 mm (one
-// left knee 99 mm), elbows 8-12 mm and ankles 7-37 mm: the joints between bones of two markers,
-// whose frames (two markers plus the parent's joint centre) the 2 mm skin wobble shakes, and the
-// hinges whose centre along the axis is set from the limb line. Without wobble Full41Seed1 gives
-// 3.9 mm and 0.2 %.
+// Not met: joint centres 5.8-8.2 mm RMS over all joints (Full41Seed1 8.2, Seed2 6.5, Seed3 5.8,
+// NoLeftArmSeed5 7.5, NoRightLegSeed6 7.4; before the hinge and ankle work 9.0-30.5) and worst
+// bone length 2.2-3.1 % instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, wrists 3-11,
+// hips 3-13, spine 3.5-7, knees 7-12, elbows 5-8, ankles 8-22 mm; the worst lengths are the
+// shins (+2-3 %: the ankle sits too far down the shin) and the spine-to-shoulder offsets
+// (0.1-3 %). The errors are the 2 mm soft-tissue wobble: it is slow (0.3-2.5 Hz) while each
+// joint group moves for 2-2.5 s, so few of its cycles average out, and joints with a small range
+// (spine 0.2 rad, ankles 0.13 and 0.09 rad) turn it into centimetres. Without wobble the same
+// bodies give 0.9-1.3 mm and 0.3 % (Full41Seed2 then mis-clusters a foot).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(accuracy_.joint_rms_m, 0.003);

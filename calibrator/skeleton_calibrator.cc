@@ -126,6 +126,42 @@ bool MergeStillJoints(const GrownStructure& grown, double min_rotation_rad,
   return true;
 }
 
+// A bone that joins the tree nowhere may hold a marker of a neighbouring bone whose joint barely
+// turned in the distances the clustering saw (the hand's one marker on a forearm): it drags the
+// bone's rigid fit, and every joint of the bone fails. Its markers are given a bone of their own
+// in turn, the least rigid with the rest (largest mean distance std) first; the first split that
+// leaves fewer bones out is kept.
+void SplitUnattachedBones(const LabelledSequence& seq, const Eigen::MatrixXd& stddev,
+                          const JointEstimationOptions& options, double max_cost,
+                          std::vector<std::vector<int>>* clustered, GrownStructure* grown) {
+  const std::vector<int> unattached = grown->unattached;
+  for (int b : unattached) {
+    std::vector<int> markers = (*clustered)[b];
+    if (markers.size() < 4) continue;  // the rest must keep a frame of three
+    auto looseness = [&](int m) {
+      double sum = 0;
+      for (int x : markers)
+        if (x != m && std::isfinite(stddev(m, x))) sum += stddev(m, x);
+      return sum;
+    };
+    std::sort(markers.begin(), markers.end(),
+              [&](int x, int y) { return looseness(x) > looseness(y); });
+    for (int m : markers) {
+      std::vector<std::vector<int>> trial = *clustered;
+      std::erase(trial[b], m);
+      trial.push_back({m});
+      std::vector<BoneMotion> bones;
+      for (const auto& t : trial) bones.push_back(EstimateBoneMotion(seq, t));
+      GrownStructure g = GrowStructure(seq, bones, options, max_cost);
+      if (g.unattached.size() >= grown->unattached.size()) continue;
+      // Appending a bone keeps the indices of the others, so the loop goes on with them.
+      *clustered = std::move(trial);
+      *grown = std::move(g);
+      break;
+    }
+  }
+}
+
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
 // sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
 bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
@@ -442,6 +478,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     if (MergeStillJoints(grown, options.min_joint_rotation_rad, &clustered)) continue;
     if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
+  SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
   const int bone_count = static_cast<int>(clustered.size());
   std::vector<char> keep(bone_count, 0);
   if (grown.root >= 0) keep[grown.root] = 1;

@@ -506,7 +506,14 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (solved.empty())
     return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
                                      std::to_string(max_cost * 1000) + " mm)"));
-  if (!grown.unattached.empty() && !options.allow_unattached_bones)
+  // A lone marker that joins nowhere is one bad track (labelling joined another marker's
+  // samples onto it), not a tree that does not fit: it is left out, warned about and listed as
+  // unused, as long as few are. A bone of several markers left out is a body part missing.
+  int lone_out = 0;
+  for (int b : grown.unattached) lone_out += clustered[b].size() == 1;
+  const bool tree_fits = lone_out == static_cast<int>(grown.unattached.size()) &&
+                         lone_out * 10 <= seq.marker_count();
+  if (!tree_fits && !options.allow_unattached_bones)
     return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
                                      std::to_string(grown.unattached.size()) + " of " +
                                      std::to_string(bone_count) + " bones join it nowhere (" +

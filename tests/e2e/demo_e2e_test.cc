@@ -1,5 +1,5 @@
-// `mocap-demo --headless --seconds N --actors 2`: two actors calibrated from their gym motion on
-// the spot and tracked live on the bus. The run must end well and its last line must be
+// `mocap-demo --headless --seconds N [--actors 2]`: one actor (what `./mocap demo` runs) or two,
+// calibrated from their gym motion on the spot and tracked live on the bus. The run must end well and its last line must be
 // DESIGN.md's JSON summary with sane values: every frame through every stage, no drops, latencies,
 // scores in range. Accuracy thresholds are the tracker's and calibrator's tests, not this one.
 #include <gtest/gtest.h>
@@ -34,20 +34,23 @@ std::string LastLine(const std::string& text) {
   return last;
 }
 
-TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
+void ExpectALiveRunEndingWithTheJsonSummary(int actors) {
   const int port = FreePort();
   const std::filesystem::path work = ScratchDir() / "demo";
-  const RunResult demo = mocap::testing::Run(Binary("mocap-demo"),
-                             {"--headless", "--seconds", "4", "--actors", "2", "--work", work.string(),
-                              "--port", std::to_string(port)},
-                             600s);
+  const RunResult demo = mocap::testing::Run(
+      Binary("mocap-demo"),
+      {"--headless", "--seconds", "4", "--actors", std::to_string(actors), "--work", work.string(),
+       "--port", std::to_string(port)},
+      600s);
   ASSERT_EQ(demo.exit_code, 0) << demo.out << demo.err;
   // While it runs it prints rates, per-stage latency and labelling accuracy.
   EXPECT_NE(demo.out.find("markers "), std::string::npos) << demo.out;
   EXPECT_NE(demo.out.find("stages p50"), std::string::npos) << demo.out;
   EXPECT_NE(demo.out.find("labels "), std::string::npos) << demo.out;
-  for (const std::string actor : {"actor1", "actor2"})
+  for (int a = 1; a <= actors; ++a) {
+    const std::string actor = "actor" + std::to_string(a);
     EXPECT_TRUE(std::filesystem::exists(work / (actor + ".skeleton.json"))) << actor;
+  }
 
   const nlohmann::json j = nlohmann::json::parse(LastLine(demo.out), nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << "last line is not JSON:\n" << demo.out;
@@ -60,9 +63,9 @@ TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
   // answers every frame with one pose per actor.
   const int64_t studio = j["frames"]["studio"], poses = j["frames"]["tracker"];
   EXPECT_EQ(studio, expected);
-  EXPECT_EQ(poses, 2 * expected);
+  EXPECT_EQ(poses, actors * expected);
   EXPECT_EQ(j["drops"].get<int64_t>(), 0);
-  EXPECT_EQ(j["actors"].get<int>(), 2);
+  EXPECT_EQ(j["actors"].get<int>(), actors);
   EXPECT_EQ(j["tracker_exit"].get<int>(), 0);
   const double p50 = j["latency_ms"]["p50"], p99 = j["latency_ms"]["p99"];
   EXPECT_GT(p50, 0);
@@ -74,6 +77,15 @@ TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
   EXPECT_LE(accuracy, 1);
   EXPECT_TRUE(std::isfinite(joints));
   EXPECT_GE(joints, 0);
+}
+
+// What `./mocap demo` runs.
+TEST(DemoE2e, OneActorCalibratedAndTrackedLiveEndsWithTheJsonSummary) {
+  ExpectALiveRunEndingWithTheJsonSummary(1);
+}
+
+TEST(DemoE2e, TwoActorsCalibratedAndTrackedLiveEndWithTheJsonSummary) {
+  ExpectALiveRunEndingWithTheJsonSummary(2);
 }
 
 }  // namespace

@@ -9,7 +9,6 @@ add_library(mocap_calibrator STATIC
   marker_clustering.cc
   bone_motion.cc
   joint_estimation.cc
-  chain_refinement.cc
   skeleton_parameters.cc
   template_matching.cc
   skeleton_calibrator.cc

@@ -799,7 +799,6 @@ GrownStructure GrowStructure(const LabelledSequence& sequence,
   for (int b = 0; b < n; ++b)
     if (!in_tree[b]) out.unattached.push_back(b);
   if (options.child_carries_joint) ChildCarriesLeafJoints(work, bones, options, &out);
-  if (options.refine_chains) RefineChains(sequence, bones, options.chains, &frame_of, &out.joints);
   PlaceHingeCentres(sequence, bones, frame_of, options, &out);
   return out;
 }

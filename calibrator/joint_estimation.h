@@ -25,7 +25,6 @@
 #include <vector>
 
 #include "calibrator/bone_motion.h"
-#include "calibrator/chain_refinement.h"
 #include "calibrator/marker_sequence.h"
 
 namespace mocap::calibrator {
@@ -65,10 +64,6 @@ struct JointEstimationOptions {
   // carries the joint centre in its own frame, solved against the parent's own markers, rather
   // than in the parent's frame built from earlier joint centres (GrowStructure).
   bool child_carries_joint = true;
-  // The all-frame solve of limb sections made of bones without frames of their own
-  // (chain_refinement.h), after the structure is grown; false: each joint as solved alone.
-  bool refine_chains = false;
-  ChainRefinementOptions chains;
 };
 
 // The joint between bones a and b.

@@ -53,8 +53,7 @@ std::vector<int> TruthOfLabelled(const GymSequence& gym, const LabelledSequence&
   return truth;
 }
 
-// Fails today; see the note above the pipeline cases.
-TEST(CalibratorLabelling, DISABLED_FollowsEveryMarkerThroughDropoutsAndGhosts) {
+TEST(CalibratorLabelling, FollowsEveryMarkerThroughDropoutsAndGhosts) {
   GymOptions o;
   o.ghosts_per_frame = 2;
   GymSequence gym = MakeGymSequence(o);

@@ -43,8 +43,14 @@ Frames Shuffled(const formats::C3dFile& c3d, uint64_t seed) {
   return f;
 }
 
-// Fails today: the calibrator recovers only 4 bones and 8 markers from 85_12, so nothing is
-// tracked. Kept, disabled, as the open requirement of the skeleton-tracking issue.
+// Not met: the calibrator now gives the 15-bone, 41-marker humanoid from 85_12, but 85_02's labels
+// agree 0.802 (6377 of 33210 points unlabelled, 802 of 810 frames tracked; 2026-12-15). Measured
+// causes: real bones are far less rigid than the tracker's tolerances (sigma 4 mm, label radius
+// 20 mm) allow: a rigid fit of the calibrated chest leaves 14 mm RMS, the upper arm with LSHO
+// 15 mm, the pelvis 6 mm; some markers sit 1-2 cm elsewhere on their bone in the other trial
+// (LUPA-LELB 126.6 mm in 85_12, 105.1 mm in 85_02); and in frames 450-719 the trunk and shoulders
+// bend away from one rigid chest. Joint limits and types are not the cause. Kept, disabled, as
+// the open requirement of the skeleton-tracking issue.
 TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
@@ -114,9 +120,8 @@ TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
 
 // The tracker's side alone: the skeleton is calibrated from 85_12's own labels (steps 2-5 of the
 // calibrator on the file's trajectories, no labelling), so every model marker is known to be one
-// file label; then 85_02 is tracked from shuffled points and its labels compared. Waits on the
-// calibrator too: today CalibrateTrajectories refuses 85_12's own labels ("5 of 21 bones join
-// it nowhere", a two-marker bone whose cheapest joint costs inf mm; 85_02's: 3 of 27).
+// file label; then 85_02 is tracked from shuffled points and its labels compared. Not met, for
+// the causes above: labels agree 0.777 (6962 points unlabelled; 2026-12-15).
 TEST(TrackerRealData, DISABLED_TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");

@@ -563,10 +563,23 @@ int TrackJoiner::ContinuityRound(int* joins) {
     for (const Interval& i : intervals_[t]) v = std::max(v, i.last);
     return v;
   };
-  // score[a][b]: distance over the gate for b continuing a; lower is better, >= 1 impossible.
-  std::vector<double> best_next(k, 1.0), second_next(k, 1.0), best_prev(k, 1.0),
-      second_prev(k, 1.0);
-  std::vector<int> next(k, -1), prev(k, -1);
+  // Per fragment, the best and runner-up continuation on each side: a score is the distance over
+  // the gate for one continuing the other; lower is better, >= 1 impossible.
+  struct Choice {
+    double best = 1.0, second = 1.0;
+    int who = -1;
+    void Offer(double score, int candidate) {
+      if (score < best) {
+        second = best;
+        best = score;
+        who = candidate;
+      } else {
+        second = std::min(second, score);
+      }
+    }
+    bool Clear() const { return second >= 2 * best; }
+  };
+  std::vector<Choice> next(k), prev(k);
   const int max_gap = static_cast<int>(o_.max_continuity_gap_s * rate_hz_);
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
@@ -582,29 +595,17 @@ int TrackJoiner::ContinuityRound(int* joins) {
       if (e.contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||
           Mirrored(a, b, e))
         continue;
-      if (score < best_next[a]) {
-        second_next[a] = best_next[a];
-        best_next[a] = score;
-        next[a] = b;
-      } else {
-        second_next[a] = std::min(second_next[a], score);
-      }
-      if (score < best_prev[b]) {
-        second_prev[b] = best_prev[b];
-        best_prev[b] = score;
-        prev[b] = a;
-      } else {
-        second_prev[b] = std::min(second_prev[b], score);
-      }
+      next[a].Offer(score, b);
+      prev[b].Offer(score, a);
     }
   }
   int made = 0;
   std::vector<char> touched(k, 0);
   for (int a = 0; a < k; ++a) {
-    const int b = next[a];
-    if (b < 0 || prev[b] != a || touched[a] || touched[b]) continue;
+    const int b = next[a].who;
+    if (b < 0 || prev[b].who != a || touched[a] || touched[b]) continue;
     // Unambiguous: the runner-up on either side is clearly worse.
-    if (second_next[a] < 2 * best_next[a] || second_prev[b] < 2 * best_prev[b]) continue;
+    if (!next[a].Clear() || !prev[b].Clear()) continue;
     touched[a] = touched[b] = 1;
     Merge(a, b);
     ++made;

@@ -12,6 +12,7 @@
 
 #include "calibrator/marker_labelling.h"
 #include "services/formats/c3d.h"
+#include "tests/util/shuffled_c3d.h"
 #include "tests/util/test_paths.h"
 
 namespace mocap::calibrator {
@@ -65,24 +66,12 @@ ShuffledRecording Shuffle(const formats::C3dFile& c3d, const std::string& source
   r.clouds.rate_hz = c3d.point_rate_hz;
   r.clouds.declared_points = c3d.point_count;
   r.labels = c3d.labels;
+  testing::ShuffledFrames shuffled = testing::ShuffleFrames(c3d, seed);
+  r.clouds.frames = std::move(shuffled.points);
+  r.slot = std::move(shuffled.slot);
   r.samples_of_slot.assign(c3d.point_count, 0);
-  std::mt19937_64 rng(seed);
-  std::vector<int> order;
-  for (int f = 0; f < c3d.frame_count; ++f) {
-    order.clear();
-    for (int i = 0; i < c3d.point_count; ++i)
-      if (c3d.IsValid(f, i)) order.push_back(i);
-    std::shuffle(order.begin(), order.end(), rng);
-    std::vector<Eigen::Vector3d> cloud;
-    std::vector<int> slots;
-    for (int i : order) {
-      cloud.push_back(c3d.PositionMetres(f, i));
-      slots.push_back(i);
-      ++r.samples_of_slot[i];
-    }
-    r.clouds.frames.push_back(std::move(cloud));
-    r.slot.push_back(std::move(slots));
-  }
+  for (const auto& slots : r.slot)
+    for (int i : slots) ++r.samples_of_slot[i];
   return r;
 }
 

@@ -8,40 +8,18 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
-#include <random>
 #include <set>
 
 #include "calibrator/skeleton_calibrator.h"
 #include "services/formats/c3d.h"
 #include "skeleton_tracker/skeleton_tracker.h"
+#include "tests/util/shuffled_c3d.h"
 #include "tests/util/test_paths.h"
 
 namespace mocap::tracker {
 namespace {
 
-struct Frames {
-  std::vector<std::vector<Eigen::Vector3d>> points;
-  std::vector<std::vector<int>> slot;  // the file slot (its label) of every point
-};
-
-Frames Shuffled(const formats::C3dFile& c3d, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  Frames f;
-  f.points.resize(c3d.frame_count);
-  f.slot.resize(c3d.frame_count);
-  std::vector<int> order;
-  for (int k = 0; k < c3d.frame_count; ++k) {
-    order.clear();
-    for (int i = 0; i < c3d.point_count; ++i)
-      if (c3d.IsValid(k, i)) order.push_back(i);
-    std::shuffle(order.begin(), order.end(), rng);
-    for (int i : order) {
-      f.points[k].push_back(c3d.PositionMetres(k, i));
-      f.slot[k].push_back(i);
-    }
-  }
-  return f;
-}
+using Frames = testing::ShuffledFrames;
 
 // Not met: the calibrator now gives the 15-bone, 41-marker humanoid from 85_12, but 85_02's labels
 // agree 0.802 (6377 of 33210 points unlabelled, 802 of 810 frames tracked; 2026-12-15). Measured
@@ -58,8 +36,8 @@ TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
   Result<formats::C3dFile> trial_c3d = formats::ReadC3d(trial_path);
   ASSERT_TRUE(calibration_c3d.ok()) << calibration_c3d.status().message();
   ASSERT_TRUE(trial_c3d.ok()) << trial_c3d.status().message();
-  const Frames calibration = Shuffled(calibration_c3d.value(), 1);
-  const Frames trial = Shuffled(trial_c3d.value(), 2);
+  const Frames calibration = testing::ShuffleFrames(calibration_c3d.value(), 1);
+  const Frames trial = testing::ShuffleFrames(trial_c3d.value(), 2);
 
   calibrator::PointCloudSequence clouds;
   clouds.source = "85_12.c3d";
@@ -153,7 +131,7 @@ TEST(TrackerRealData, DISABLED_TracksCmu85_02WithASkeletonFromTheFilesOwnLabels)
 
   Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton});
   ASSERT_TRUE(tracker.ok()) << tracker.status().message();
-  const Frames trial = Shuffled(trial_c3d.value(), 2);
+  const Frames trial = testing::ShuffleFrames(trial_c3d.value(), 2);
   TrackedFrame out;
   int64_t present = 0, agree = 0, unlabelled = 0, modelled = 0, tracked = 0;
   std::set<std::string> modelled_labels;

@@ -101,6 +101,83 @@ bool Feasible(const BoneMotion& a, const BoneMotion& b) {
   return a.markers.size() + b.markers.size() >= 4;
 }
 
+// Where b is relative to the rigid bone a in frame f, as one point of a 9-dimensional pose space:
+// b's frame (origin and two axis tips) when b is rigid, else its first three markers (a missing
+// one at the centroid of those seen). False when f shows neither.
+bool RelativePose(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b, int f,
+                  Eigen::Matrix<double, 9, 1>* x) {
+  if (!a.valid[f]) return false;
+  const Eigen::Isometry3d a_from_world = a.world_from_local[f].inverse();
+  x->setZero();
+  if (b.rigid) {
+    if (!b.valid[f]) return false;
+    const Eigen::Isometry3d rel = a_from_world * b.world_from_local[f];
+    for (int k = 0; k < 3; ++k)
+      x->segment<3>(3 * k) = rel * (k == 0 ? Eigen::Vector3d::Zero()
+                                           : Eigen::Vector3d(0.1 * Eigen::Vector3d::Unit(k - 1)));
+    return true;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int m : b.markers)
+    if (s.present(m, f)) {
+      centroid += a_from_world * s.positions[m][f];
+      ++n;
+    }
+  if (n == 0) return false;
+  centroid /= n;
+  for (size_t k = 0; k < std::min<size_t>(3, b.markers.size()); ++k)
+    x->segment<3>(3 * k) =
+        s.present(b.markers[k], f) ? a_from_world * s.positions[b.markers[k]][f] : centroid;
+  return true;
+}
+
+// The frames of `candidates` in which the joint of a and b is away from where it rests. A gym
+// motion moves each joint for a few seconds and holds it the rest of the time; in the held
+// frames the soft tissue still turns the bones' frames a little, and a centre fixed in a frame
+// that only turns by noise is best placed at that frame's origin: the held frames pull the
+// solution there (errors in the variables), the more the longer the joint rests. The rest pose
+// is the median relative pose; frames nearer to it than `rest_range_fraction` of the joint's
+// range (the 95th percentile of the distances) are left out, unless fewer than
+// `min_moving_frames` would remain.
+std::vector<int> MovingFrames(const LabelledSequence& s, const BoneMotion& a, const BoneMotion& b,
+                              const std::vector<int>& candidates,
+                              const JointEstimationOptions& o) {
+  const BoneMotion& ref = a.rigid ? a : b;
+  const BoneMotion& other = a.rigid ? b : a;
+  // A lone marker gives one distance per frame: its held frames pin a point of its sphere, and
+  // its sphere fit needs them.
+  if (!ref.rigid || o.rest_range_fraction <= 0 || (!other.rigid && other.markers.size() < 2))
+    return candidates;
+  std::vector<int> frames;
+  std::vector<Eigen::Matrix<double, 9, 1>> poses;
+  Eigen::Matrix<double, 9, 1> x;
+  for (int f : candidates)
+    if (RelativePose(s, ref, other, f, &x)) {
+      frames.push_back(f);
+      poses.push_back(x);
+    }
+  if (static_cast<int>(frames.size()) <= o.min_moving_frames) return candidates;
+  // Component-wise median: robust to the few seconds of motion.
+  Eigen::Matrix<double, 9, 1> rest;
+  std::vector<double> values(poses.size());
+  for (int k = 0; k < 9; ++k) {
+    for (size_t i = 0; i < poses.size(); ++i) values[i] = poses[i][k];
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    rest[k] = values[values.size() / 2];
+  }
+  std::vector<double> distance(poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) distance[i] = (poses[i] - rest).norm();
+  values = distance;
+  const size_t q = static_cast<size_t>(0.95 * (values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + q, values.end());
+  const double threshold = o.rest_range_fraction * values[q];
+  std::vector<int> moving;
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (distance[i] > threshold) moving.push_back(frames[i]);
+  return static_cast<int>(moving.size()) >= o.min_moving_frames ? moving : candidates;
+}
+
 // Solves the joint's constants (and per-frame positions for Kirk/Kirk) on `frames`.
 class JointProblem {
  public:
@@ -367,10 +444,11 @@ JointEstimate SolveJointAllFrames(const LabelledSequence& sequence, const BoneMo
   // can be estimated on a stride and the positions follow from the bone transforms.
   const int stride = kirk_kirk ? 1 : std::max(1, options.frame_stride);
   for (int f = 0; f < sequence.frame_count; f += stride) frames.push_back(f);
+  if (!kirk_kirk) frames = MovingFrames(sequence, a, b, frames, options);
   JointProblem problem(sequence, a, b, options);
   JointEstimate out = problem.Solve(frames, &initial, true, true);
-  if (stride > 1 && out.feasible) {
-    // Fill the frames between the stride from the bone transforms.
+  if (!kirk_kirk && out.feasible) {
+    // Fill the frames between the stride and those left out from the bone transforms.
     for (int f = 0; f < sequence.frame_count; ++f) {
       if (IsPresent(out.world[f]) || !Usable(sequence, a, b, f)) continue;
       const bool va = a.rigid && a.valid[f], vb = b.rigid && b.valid[f];

@@ -41,6 +41,14 @@ struct JointEstimationOptions {
   // Use every `frame_stride`-th frame to estimate the joint's constants in the all-frame solve;
   // the per-frame joint positions are still produced for every frame.
   int frame_stride = 1;
+  // The all-frame solve of a joint with a rigid side leaves out the frames where the joint rests
+  // (soft tissue turning a resting bone's frame pulls the centre towards that frame's origin):
+  // those whose relative pose is nearer to the median one than this fraction of the joint's
+  // range (95th percentile); 0 keeps every frame. Measured on the studio's gym (2 mm wobble):
+  // joint RMS 5.8-8.2 mm with every frame, see calibrator_test.cc for today's figures.
+  double rest_range_fraction = 0.2;
+  // ... but never fewer frames than this.
+  int min_moving_frames = 120;
   // Relative motion (RMS, metres) a one- or two-marker bone's markers must show in the parent's
   // frame for their sphere fit to count at full weight; below it the cost grows quadratically.
   double min_relative_motion_m = 0.015;

@@ -11,7 +11,9 @@
 #include <map>
 #include <set>
 
+#include "calibrator/bone_motion.h"
 #include "calibrator/c3d_input.h"
+#include "calibrator/joint_estimation.h"
 #include "calibrator/calibration_report.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "tests/util/test_paths.h"
@@ -99,6 +101,88 @@ TEST(CalibratorKMeans, SeparatesWellSpacedGroups) {
   EXPECT_NE(labels[0], labels[3]);
   EXPECT_NE(labels[3], labels[6]);
   EXPECT_LT(inertia, 0.1);
+}
+
+// A joint that moves for 2.5 s of 20 and rests otherwise (the gym's ankle: 0.1-0.2 rad), both
+// bones' markers wobbling slowly (0.3-2.5 Hz) relative to their bones. In the resting frames the
+// wobble turns the bones' frames with nothing to show where the joint is, and a solve over every
+// frame is pulled towards the frames' origins; leaving those frames out must place the centre
+// closer to the truth. RMS error of the centre, metres.
+double RestingJointError(uint64_t seed, double wobble_m, double rest_range_fraction) {
+  const int frames = 2400;
+  const double rate = 120;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(0, 1);
+  const Eigen::Vector3d centre(0.02, -0.01, 0.45);
+  const std::vector<Eigen::Vector3d> parent = {
+      {0.05, 0.04, 0.60}, {-0.04, 0.05, 0.75}, {0.03, -0.05, 0.85}, {-0.05, -0.03, 0.62}};
+  const std::vector<Eigen::Vector3d> child = {{0.10, 0.0, -0.05}, {-0.05, 0.03, -0.06},
+                                              {0.14, -0.04, -0.04}};
+  LabelledSequence s;
+  s.rate_hz = rate;
+  s.frame_count = frames;
+  const int markers = static_cast<int>(parent.size() + child.size());
+  s.positions.assign(markers, std::vector<Eigen::Vector3d>(frames));
+  // Per marker and axis: three sinusoids of 0.3-2.5 Hz, 2 mm RMS together.
+  std::vector<Eigen::Matrix<double, 3, 3>> amp(markers), freq(markers), phase(markers);
+  for (int m = 0; m < markers; ++m)
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < 3; ++k) {
+        amp[m](a, k) = wobble_m * std::sqrt(2.0 / 3.0);
+        freq[m](a, k) = 0.3 + 2.2 * uni(rng);
+        phase[m](a, k) = 2 * M_PI * uni(rng);
+      }
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / rate;
+    Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+    if (t > 8 && t < 10.5) {
+      const double w = std::sin(M_PI * (t - 8) / 2.5);
+      r = (Eigen::AngleAxisd(0.25 * w * std::sin(2 * M_PI * 1.1 * t), Eigen::Vector3d::UnitY()) *
+           Eigen::AngleAxisd(0.18 * w * std::sin(2 * M_PI * 0.7 * t), Eigen::Vector3d::UnitX()))
+              .toRotationMatrix();
+    }
+    for (int m = 0; m < markers; ++m) {
+      Eigen::Vector3d wobble;
+      for (int a = 0; a < 3; ++a) {
+        wobble[a] = 0;
+        for (int k = 0; k < 3; ++k)
+          wobble[a] += amp[m](a, k) * std::sin(2 * M_PI * freq[m](a, k) * t + phase[m](a, k));
+      }
+      const int c = m - static_cast<int>(parent.size());
+      s.positions[m][f] = (c < 0 ? parent[m] : Eigen::Vector3d(centre + r * child[c])) + wobble;
+    }
+  }
+  const BoneMotion a = EstimateBoneMotion(s, {0, 1, 2, 3});
+  const BoneMotion b = EstimateBoneMotion(s, {4, 5, 6});
+  JointEstimationOptions options;
+  options.rest_range_fraction = rest_range_fraction;
+  std::vector<int> samples;
+  for (int f = 960; f < 1260; f += 15) samples.push_back(f);
+  const JointEstimate start = SolveJoint(s, a, b, samples, options);
+  const JointEstimate joint = SolveJointAllFrames(s, a, b, options, start);
+  double sq = 0;
+  int n = 0;
+  for (const auto& p : joint.world)
+    if (IsPresent(p)) {
+      sq += (p - centre).squaredNorm();
+      ++n;
+    }
+  return n ? std::sqrt(sq / n) : 1e9;
+}
+
+// With 0.5 mm of wobble (seeds 1-3): 11.6, 12.8, 8.1 mm over every frame, 6.9, 8.1, 3.7 mm over
+// the moving frames. With 2 mm the error is some 40 mm either way: 2.5 s of a small rotation hold
+// too few of the wobble's slow cycles to average out (seed 11: 40 and 39 mm; the studio's ankles
+// 3-14 mm).
+TEST(CalibratorJoints, RestingFramesDoNotPullTheCentre) {
+  const double fraction = JointEstimationOptions{}.rest_range_fraction;
+  for (uint64_t seed : {1, 2, 3}) {
+    const double every_frame = RestingJointError(seed, 0.0005, 0);
+    const double moving = RestingJointError(seed, 0.0005, fraction);
+    EXPECT_LT(moving, 0.75 * every_frame)
+        << "seed " << seed << ": every frame " << every_frame * 1000 << " mm, moving frames "
+        << moving * 1000 << " mm";
+  }
 }
 
 struct Accuracy {

@@ -425,25 +425,27 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 5.8-8.2 mm RMS over all joints (Full41Seed1 8.2, Seed2 6.5, Seed3 5.8,
-// NoLeftArmSeed5 7.5, NoRightLegSeed6 7.4; before the hinge and ankle work 9.0-30.5) and worst
-// bone length 2.2-3.1 % instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, wrists 3-11,
-// hips 3-13, spine 3.5-7, knees 7-12, elbows 5-8, ankles 8-22 mm; the worst lengths are the
-// shins (+2-3 %: the ankle sits too far down the shin) and the spine-to-shoulder offsets
-// (0.1-3 %). The errors are the 2 mm soft-tissue wobble: it is slow (0.3-2.5 Hz) while each
-// joint group moves for 2-2.5 s, so few of its cycles average out, and joints with a small range
-// (spine 0.2 rad, ankles 0.13 and 0.09 rad) turn it into centimetres. Without wobble the same
-// bodies give 0.9-1.3 mm and 0.3 % (Full41Seed2 then mis-clusters a foot).
+// Not met: joint centres 5.9-6.9 mm RMS over all joints (Full41Seed1 6.2, Seed2 6.9, Seed3 5.9,
+// NoLeftArmSeed5 6.5, NoRightLegSeed6 6.6; 5.8-8.2 before the all-frame solves left out the
+// frames where a joint rests, 9.0-30.5 before the hinge and ankle work) and worst bone length
+// 1.7-3.1 % (2.2-3.1 % before) instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, hips
+// 3-10, spine 3-6, wrists 3-11, elbows 5-8, knees 7-15, ankles 3-14 mm; the worst lengths are
+// the shins and the spine-to-shoulder offsets. The errors are the 2 mm soft-tissue wobble: it is
+// slow (0.3-2.5 Hz) while each joint group moves for 2-2.5 s, so few of its cycles average out,
+// and joints with a small range (spine 0.2 rad, ankles 0.13 and 0.09 rad) turn it into
+// centimetres; what varies per frame alone (the bones' frames from 2-4 wobbling markers: 2-3 mm
+// at the hips and shoulders, 5-7 mm at the knees) is 3.4-3.6 mm RMS over all joints. Without wobble
+// the same bodies give 0.8-0.9 mm and <= 0.22 % (Full41Seed2 then mis-clusters a foot).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(accuracy_.joint_rms_m, 0.003);
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds. The labelling (marker_labelling.h) leaves
-// the studio's occlusions as separate tracks (67 tracks for 41 markers on Full41Seed1, purity
-// 0.98), and the calibration then stops with "the skeleton's tree does not fit" (4 of 23 bones
-// join it nowhere) instead of writing a wrong skeleton.
+// Not met: the whole pipeline from shuffled clouds (2026-12-15). Full41Seed2 stops with "the
+// skeleton's tree does not fit" (2 of 14 bones join it nowhere); the others give a skeleton with
+// markers on the wrong bone (Full41Seed1 3, Seed3 28 with the trunk misnamed, NoLeftArmSeed5 2,
+// NoRightLegSeed6 7) and joint RMS 29, 528, 9.9, 7.3 mm, worst length 9.4, 2.3, 2.2, 2.6 %.
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();
@@ -474,7 +476,8 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Fails today; see the note above the pipeline cases.
+// Fails today; see the note above the pipeline cases. 2026-12-15: refused, "the skeleton's tree
+// does not fit: 1 of 11 bones join it nowhere" (a bone of 4 markers no joint centre reaches).
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});

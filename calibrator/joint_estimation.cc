@@ -522,31 +522,11 @@ std::vector<int> DiverseSamples(const LabelledSequence& s, const BoneMotion& a, 
   const size_t step = std::max<size_t>(1, usable.size() / 800);
   std::vector<int> frames;
   std::vector<Eigen::Matrix<double, 9, 1>> features;
+  Eigen::Matrix<double, 9, 1> pose;
   for (size_t i = 0; i < usable.size(); i += step) {
-    const int f = usable[i];
-    const Eigen::Isometry3d a_from_world = a.world_from_local[f].inverse();
-    Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
-    if (b.rigid && b.valid[f]) {
-      const Eigen::Isometry3d rel = a_from_world * b.world_from_local[f];
-      for (int k = 0; k < 3; ++k)
-        x.segment<3>(3 * k) = rel * (k == 0 ? Eigen::Vector3d::Zero()
-                                            : Eigen::Vector3d(0.1 * Eigen::Vector3d::Unit(k - 1)));
-    } else {
-      // The markers seen, each in its own slot (a missing one at its bone's centroid).
-      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-      int n = 0;
-      for (int m : b.markers)
-        if (s.present(m, f)) {
-          centroid += a_from_world * s.positions[m][f];
-          ++n;
-        }
-      centroid /= std::max(1, n);
-      for (size_t k = 0; k < std::min<size_t>(3, b.markers.size()); ++k)
-        x.segment<3>(3 * k) = s.present(b.markers[k], f) ? a_from_world * s.positions[b.markers[k]][f]
-                                                          : centroid;
-    }
-    frames.push_back(f);
-    features.push_back(x);
+    if (!RelativePose(s, a, b, usable[i], &pose)) continue;
+    frames.push_back(usable[i]);
+    features.push_back(pose);
   }
   std::vector<int> out;
   if (frames.empty()) return out;

@@ -28,6 +28,14 @@ struct Fragment {
   int end() const { return start + static_cast<int>(positions.size()) - 1; }
 };
 
+// Cuts fragments where the frame-to-frame tracker, coasting through a dropout, took up another
+// marker that appeared near its prediction (a heel passing a knee): across such a gap no marker
+// rigid with the fragment on one side keeps its distance on the other, while the old partners'
+// distances jump. Returns the number of cuts. A cut that was not needed costs little: pass 2
+// rejoins the pieces on the evidence of their rigid partners.
+int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
+               const MarkerLabellingOptions& options);
+
 // Joins `fragments` over a sequence of `frame_count` frames; fills the join counts, the tracks
 // dropped for short coverage, the coverage and the marker count of `summary`.
 LabelledSequence JoinFragments(std::vector<Fragment> fragments, int frame_count, double rate_hz,

@@ -114,6 +114,7 @@ Result<LabelledSequence> LabelMarkers(const PointCloudSequence& clouds,
     s.max_points_per_frame = std::max(s.max_points_per_frame, static_cast<int>(frame.size()));
   }
   std::vector<Fragment> all = TrackFragments(clouds, options, &s);
+  s.swap_cuts = CutAtSwaps(&all, s.frames, options);
   s.fragments = static_cast<int>(all.size());
   std::vector<Fragment> kept;
   for (Fragment& f : all) {

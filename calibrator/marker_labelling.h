@@ -8,7 +8,8 @@
 //     a minimum-cost assignment (frame_assignment.h), so two markers passing close by are not
 //     swapped because one of them was taken first. A track that finds no point coasts on its
 //     prediction for a few frames with a growing gate, which bridges short dropouts. The result is
-//     a set of track fragments.
+//     a set of track fragments, cut again where a coasting track took up another marker that
+//     reappeared near its prediction (its rigid partners' distances jump across the gap).
 //  2. Joining fragments after occlusions with the help of the distance-variation structure that
 //     the clustering step also uses (fragment_joining.h): markers on one bone keep their
 //     distances, so a fragment that starts after another ended and sits at the same distances
@@ -77,6 +78,12 @@ struct MarkerLabellingOptions {
   double ambiguity_margin_m = 0.001;
   // Rigid partners that must agree before two fragments are joined.
   int min_join_support = 2;
+  // Fraction of compared ranges that may disagree for a join that only one rigid partner
+  // supports (after the joins by `min_join_support`). Measured on the CMU 85_12 dropouts and the
+  // studio's gym sets: such wrong joins disagree on 0.44-0.51 of the ranges, right ones mostly
+  // below 0.25, and a gym that swings one joint after another through new poses puts right ones
+  // up to about 0.35 (0.25 there left 43 tracks for 41 markers).
+  double weak_join_max_range_contradiction = 0.4;
   // Largest gap across which a whole rigid group (a bone that vanished together) is rejoined by
   // its shape, seconds.
   double max_group_gap_s = 2.0;
@@ -100,6 +107,9 @@ struct MarkerLabellingSummary {
   // Fragments out of the frame-to-frame tracker, and how many were too short to keep.
   int fragments = 0;
   int short_fragments = 0;
+  // Fragments cut where the tracker had taken up another marker across a dropout (included in
+  // `fragments`).
+  int swap_cuts = 0;
   // Joins made by rigid-partner agreement (whole-bone shape matches included) and by continuity.
   int rigidity_joins = 0;
   int continuity_joins = 0;

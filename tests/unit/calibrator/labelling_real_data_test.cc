@@ -194,13 +194,14 @@ void ExpectRejoined(double start_per_frame, int max_frames, int limb_dropouts) {
   EXPECT_GT(s.purity, 0.999);
 }
 
-// Not met yet (2026-12-15). Dropouts of single markers (5-40 frames, 4.4 % of the samples): 51
-// tracks for 41 markers (10 split: pelvis, back, knee, shin, toe, elbow, finger), purity 0.9957.
-// With 8 whole-limb dropouts of 0.25-1 s as well (6.1 % missing): 66 tracks, 18 split, purity
-// 0.9922. The CMU markers are far less rigid under this fast motion than the studio's: within 2 s
-// the distance between two pelvis markers varies by up to 15 mm (std), so the 6 mm rigidity test
-// finds no partner for a long track and the joins lack evidence. Run with
-// --gtest_also_run_disabled_tests.
+// Not met yet (2026-12-15). Dropouts of single markers (5-40 frames, 4.4 % of the samples): 52
+// tracks for 41 markers (11 split), purity 0.99883 (before the stricter single-partner joins: 51
+// tracks, 0.9957, with C7 and T10 joined into one track by one partner). With 8 whole-limb
+// dropouts of 0.25-1 s as well (6.1 % missing): 65 tracks, 18 split, purity 0.99882 (before: 66,
+// 0.9922). The CMU markers are far less rigid under this fast motion than the studio's: within
+// 2 s the distance between two pelvis markers varies by up to 15 mm (std), so the 6 mm rigidity
+// test finds no partner for a long track and the joins lack evidence; what is refused stays
+// split. Run with --gtest_also_run_disabled_tests.
 TEST(CalibratorLabellingRealData, DISABLED_RejoinsMarkersThroughAddedDropouts) {
   ExpectRejoined(0.002, 40, 0);
 }

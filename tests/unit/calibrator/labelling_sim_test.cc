@@ -60,7 +60,18 @@ struct LabellingScore {
   double purity = 0;
   // Truth samples present in the cloud that ended up on their marker's track.
   double recall = 0;
+  // Largest number of samples of one other marker (not a ghost) on a track: a marker's samples
+  // joined onto another's track.
+  int most_foreign_samples = 0;
+  // What went wrong, one line per impure or split track (marker names and sample counts), for
+  // the test's output.
+  std::string diagnosis;
 };
+
+std::string MarkerName(const sim::Scenario& scenario, int marker) {
+  if (marker < 0) return "ghost";
+  return scenario.actors[0].body.skeleton.marker(marker).name;
+}
 
 LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions& options,
                      MarkerLabellingSummary* summary) {
@@ -99,6 +110,15 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
       return a.second < b.second;
     });
     if (best == votes.end()) continue;
+    if (votes.size() > 1) {
+      std::string line = "track " + std::to_string(m) + ":";
+      for (const auto& [label, n] : votes)
+        line += " " + MarkerName(scenario, label) + " " + std::to_string(n);
+      score.diagnosis += line + "\n";
+    }
+    for (const auto& [label, n] : votes)
+      if (label >= 0 && label != best->first)
+        score.most_foreign_samples = std::max(score.most_foreign_samples, n);
     if (best->first < 0) ++score.ghost_tracks;
     else ++tracks_of_marker[best->first];
     agree += best->second;
@@ -114,6 +134,8 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
 struct Case {
   std::string markers;
   uint64_t seed;
+  // Target fraction of marker samples missing.
+  double occlusion = 0.2;
 };
 
 class LabellingGym : public ::testing::TestWithParam<Case> {};
@@ -126,7 +148,7 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
   o.seconds = 20;
   o.marker_noise_m = 0.0005;
   o.ghost_rate = 0.05;
-  o.occlusion = 0.2;
+  o.occlusion = GetParam().occlusion;
   Result<sim::Scenario> scenario = sim::MakeScenario(o);
   ASSERT_TRUE(scenario.ok()) << scenario.status().message();
   MarkerLabellingSummary summary;
@@ -138,6 +160,7 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
               s.split_markers, s.ghost_tracks, s.purity, s.recall,
               scenario->summary.occlusion_fraction(), summary.fragments, summary.rigidity_joins,
               summary.continuity_joins, summary.dropped_tracks);
+  std::printf("%s", s.diagnosis.c_str());
   EXPECT_EQ(s.ghost_tracks, 0);
   EXPECT_EQ(s.split_markers, 0);
   EXPECT_EQ(s.tracks, markers);
@@ -146,26 +169,55 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
   EXPECT_GT(s.recall, 0.6);
 }
 
-// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.9998; seed 2:
-// 44, 0.9983; seed 4: 45, 0.9930; upper seed 3: 37 for 27, 0.9973; no-left-arm seed 5: 36 for 35,
-// 0.9972; random seed 6: 59 for 51, 0.9871. Before the minimum-cost association, the speed gate,
-// the 3-frame coasting and the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979,
-// 0.968, 0.982, 0.986, 0.961 (and before the group, handedness and range evidence: 61, 52, 58,
-// 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: markers close
-// together on one bone (the wrist pair, the foot's toe and fifth metatarsal) that reappear with
-// one rigid partner each, ghosts that follow a marker for 0.15 s or more, and studio phases where
-// most of the body is hidden at once (upper seed 3 sees 4 of 27 markers for a while). Kept,
-// disabled, as the open requirement of skeleton calibration; run with
-// --gtest_also_run_disabled_tests.
+// The gym take the demo calibrates from (`mocap-demo`: studio seed 7, one actor, 10 % occlusion,
+// 5 % ghosts). The right heel passes 4 cm from the left knee while hidden and the knee reappears
+// there: the tracker coasting on the heel took it up (44 frames of LKNE on the RHEE track, and
+// the calibrated skeleton left the heel out); and a single partner, the finger, equidistant from
+// both wrist markers joined RWRB's last 73 frames onto RWRA. Neither may happen: no track carries
+// more than a few samples of another marker.
+TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = 7;
+  o.ghost_rate = 0.05;
+  o.occlusion = 0.1;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  MarkerLabellingSummary summary;
+  const LabellingScore s = Label(scenario.value(), {}, &summary);
+  std::printf("demo take: %d markers, %d tracks (%d split markers), purity %.5f, most foreign "
+              "samples on a track %d, swap cuts %d\n%s",
+              scenario->actors[0].marker_count(), s.tracks, s.split_markers, s.purity,
+              s.most_foreign_samples, summary.swap_cuts, s.diagnosis.c_str());
+  EXPECT_LE(s.most_foreign_samples, 5);
+  EXPECT_GT(s.purity, 0.999);
+  EXPECT_EQ(s.ghost_tracks, 0);
+}
+
+std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
+  std::string name = info.param.markers + "_" + std::to_string(info.param.seed);
+  std::replace(name.begin(), name.end(), '-', '_');
+  return name;
+}
+
+// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed
+// 2: 44, 0.99936; seed 4: 45, 0.99301; upper seed 3: 37 for 27, 0.99934; no-left-arm seed 5: 37
+// for 35, 0.99721; random seed 6: 59 for 51, 0.98674; the demo's take (seed 7, 10 % occlusion,
+// above): 43 for 41, 0.99993. Before the cut of swapped fragments and the stricter
+// single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708
+// (demo 0.99859). Before the minimum-cost association, the speed gate, the 3-frame coasting and
+// the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986,
+// 0.961 (and before the group, handedness and range evidence: 61, 52, 58, 50, 43, 69 tracks and
+// 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: markers close together on one bone
+// (the wrist pair, the foot's toe and fifth metatarsal) that reappear with one rigid partner
+// each, ghosts that follow a marker for 0.15 s or more, and studio phases where most of the body
+// is hidden at once (upper seed 3 sees 4 of 27 markers for a while). Kept, disabled, as the open
+// requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
-                         ::testing::Values(Case{"full41", 1}, Case{"full41", 2},
-                                           Case{"full41", 4}, Case{"upper", 3},
+                         ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
+                                           Case{"full41", 2}, Case{"full41", 4}, Case{"upper", 3},
                                            Case{"no-left-arm", 5}, Case{"random", 6}),
-                         [](const auto& info) {
-                           std::string name = info.param.markers + "_" + std::to_string(info.param.seed);
-                           std::replace(name.begin(), name.end(), '-', '_');
-                           return name;
-                         });
+                         CaseName);
 
 }  // namespace
 }  // namespace mocap::calibrator

@@ -266,9 +266,7 @@ TEST(CalibratorReal, Cmu8512IsCalibratedOrRefusedLoudly) {
 
 // The whole pipeline from shuffled clouds: the skeleton the tracker's real-data test calibrates
 // on 85_12 (and tracks 85_02 with). The labelling leaves two markers as split tracks (43 tracks),
-// which the calibration merges. Not robust yet to every order of the points: of the shuffles
-// seeded 1, 2, 3 and 8512, seed 2 is refused (2 of 16 bones join the tree nowhere, cheapest
-// joint 56 mm against the 32 mm limit); the file's own order gives the same 15 bones. The report flags nothing absurd: every marker on a bone, the long
+// which the calibration merges. The report flags nothing absurd: every marker on a bone, the long
 // bones in human ranges, every warning in the report.
 TEST(CalibratorReal, Cmu8512GivesA41MarkerHumanoid) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
@@ -294,6 +292,38 @@ TEST(CalibratorReal, Cmu8512GivesA41MarkerHumanoid) {
   EXPECT_EQ(report["unused_markers"].get<int>(), 0);
   EXPECT_EQ(report["warnings"].size(), c->summary.warnings.size());
   EXPECT_EQ(report["bones"].size(), static_cast<size_t>(c->skeleton.bone_count()));
+}
+
+// The calibration does not depend on the order of the points: the labelling's tracks come in an
+// order set by the points', and the steps after it take the tracks in a canonical order of their
+// own. Every shuffle gives the same named 15-bone humanoid with all 41 markers.
+TEST(CalibratorReal, Cmu8512GivesTheSameHumanoidForEveryOrderOfThePoints) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  std::vector<std::string> first_tree;
+  for (uint64_t seed : {1, 2, 3, 4, 5, 8512}) {
+    Result<PointCloudSequence> clouds = ShuffledClouds(path, seed);
+    ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+    Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+    EXPECT_TRUE(c.ok()) << "seed " << seed << ": " << c.status().message();
+    if (!c.ok()) continue;
+    std::cout << "seed " << seed << ": " << c->skeleton.bone_count() << " bones, "
+              << c->skeleton.marker_count() << " markers, joint cost "
+              << c->summary.joint_cost_m * 1000 << " mm\n";
+    EXPECT_TRUE(c->summary.naming.matched) << seed;
+    EXPECT_EQ(c->skeleton.bone_count(), 15) << seed;
+    EXPECT_EQ(c->skeleton.marker_count(), 41) << seed;
+    // The tree: each bone's name, its parent's and its marker count.
+    std::vector<std::string> tree;
+    for (const auto& b : c->skeleton.bones()) {
+      int markers = 0;
+      for (int m : c->bone_of_marker) markers += m >= 0 && c->skeleton.bone(m).name == b.name;
+      tree.push_back(b.name + "<-" + (b.parent >= 0 ? c->skeleton.bone(b.parent).name : "") +
+                     ":" + std::to_string(markers));
+    }
+    std::sort(tree.begin(), tree.end());
+    if (first_tree.empty()) first_tree = tree;
+    EXPECT_EQ(tree, first_tree) << seed;
+  }
 }
 
 }  // namespace

@@ -71,6 +71,7 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["template_missing"] = s.naming.missing;
   j["naming_notes"] = s.naming.notes;
   j["unused_markers"] = s.unused_markers.size();
+  j["rare_tracks"] = s.rare_tracks.size();
   j["warnings"] = s.warnings;
   return j;
 }

@@ -389,6 +389,11 @@ double RigidFit(const LabelledSequence& s, const std::vector<int>& markers) {
 
 }  // namespace
 
+double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& markers,
+                     int frames) {
+  return RigidFit(EvenlySpreadFrames(sequence, frames), markers);
+}
+
 int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
                           std::vector<std::vector<int>>* bones, MarkerClusteringSummary* summary) {
   MarkerClusteringSummary local;

@@ -107,6 +107,12 @@ int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteri
                           std::vector<std::vector<int>>* markers_of_bone,
                           MarkerClusteringSummary* summary);
 
+// The largest per-marker RMS residual (metres, unbiased for the six degrees of freedom of the
+// fit) of one rigid fit of `markers` on `frames` evenly spread frames; +inf when they define no
+// frame (fewer than three markers, or too few frames seen).
+double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& markers,
+                     int frames);
+
 // k-means++ (seeding by D^2 sampling, then Lloyd iterations) of the rows of `points`; the best of
 // `restarts` runs by inertia. Returns the cluster of every row.
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,

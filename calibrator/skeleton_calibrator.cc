@@ -98,19 +98,29 @@ void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
 }
 
 // Soft tissue can make the markers of one bone look less rigid than the clustering's noise
-// level; the bone is then split in two joined by a joint that never turns. Such joints are
+// level; the bone is then split in two joined by a joint that never turns, or one that a rigid
+// fit of both bones together explains nearly as well (`union_ratio` times the joint's cost; the
+// trunk of a jump, whose spine bends a little everywhere and nowhere much). Such joints are
 // undone: the child's markers go to the parent. Returns whether any was.
-bool MergeStillJoints(const GrownStructure& grown, double min_rotation_rad,
+bool MergeStillJoints(const LabelledSequence& seq, const GrownStructure& grown,
+                      double min_rotation_rad, double union_ratio, int fit_frames,
                       std::vector<std::vector<int>>* markers_of_bone) {
   std::vector<int> into(markers_of_bone->size(), -1);
   bool merged = false;
-  for (const auto& j : grown.joints)
-    if (j.rotation_rad >= 0 && j.rotation_rad < min_rotation_rad) {
+  for (const auto& j : grown.joints) {
+    bool still = j.rotation_rad >= 0 && j.rotation_rad < min_rotation_rad;
+    if (!still && union_ratio > 0) {
+      std::vector<int> u = (*markers_of_bone)[j.bone_a];
+      u.insert(u.end(), (*markers_of_bone)[j.bone_b].begin(), (*markers_of_bone)[j.bone_b].end());
+      still = RigidUnionFit(seq, u, fit_frames) <= union_ratio * j.cost_m;
+    }
+    if (still) {
       int parent = j.bone_a;
       while (into[parent] >= 0) parent = into[parent];
       into[j.bone_b] = parent;
       merged = true;
     }
+  }
   if (!merged) return false;
   std::vector<std::vector<int>> out;
   for (size_t b = 0; b < into.size(); ++b) {
@@ -194,6 +204,29 @@ bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
   return moved;
 }
 
+// A track seen in a handful of frames (a ghost the labelling kept, a marker seen once) has no
+// distance variation with any other and fits any joint (8 frames of RBAC-1 in 01_01 fitted a
+// forearm's at 0.6 mm): it is no evidence of a bone. The bones made only of such tracks are
+// removed from `bones` and their tracks listed in `rare`.
+void SetAsideRareTracks(const LabelledSequence& seq, int min_frames,
+                        std::vector<std::vector<int>>* bones, std::vector<int>* rare) {
+  auto frames_seen = [&](int m) {
+    int n = 0;
+    for (int f = 0; f < seq.frame_count; ++f) n += seq.present(m, f);
+    return n;
+  };
+  std::vector<std::vector<int>> kept;
+  for (auto& bone : *bones) {
+    bool all_rare = true;
+    for (int m : bone) all_rare = all_rare && frames_seen(m) < min_frames;
+    if (all_rare)
+      rare->insert(rare->end(), bone.begin(), bone.end());
+    else
+      kept.push_back(std::move(bone));
+  }
+  *bones = std::move(kept);
+}
+
 // The tracks ordered by a key of their own samples (first frame seen, then the position there),
 // whatever order they came in: the clustering's seeding and every greedy step after it see the
 // same order for every order of the input. Returns the input index of each track in that order.
@@ -246,6 +279,7 @@ void RestoreTrackOrder(const std::vector<int>& origin, SkeletonCalibration* c) {
   c->bone_of_marker = std::move(bone_of_marker);
   c->model_marker_of = std::move(model_marker_of);
   for (int& m : c->summary.unused_markers) m = now_at[m];
+  for (int& m : c->summary.rare_tracks) m = now_at[m];
   std::sort(c->summary.unused_markers.begin(), c->summary.unused_markers.end());
 }
 
@@ -521,6 +555,12 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
       MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
     }
   }
+  SetAsideRareTracks(seq, options.clustering.min_overlap_frames, &clustered, &sum.rare_tracks);
+  if (!sum.rare_tracks.empty())
+    sum.warnings.push_back(std::to_string(sum.rare_tracks.size()) +
+                           " tracks are seen in too few frames (fewer than " +
+                           std::to_string(options.clustering.min_overlap_frames) +
+                           ") to tell which bone they move with; they are left out");
   const double rigid_std = std::max(options.clustering.noise_floor_m,
                                     options.clustering.noise_ratio * sum.clustering.noise_std_m);
   // A partner whose distance varies no more than the markers of one bone move on it (the
@@ -541,7 +581,9 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     if (round == kRounds) break;
     // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
     // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
-    if (MergeStillJoints(grown, options.min_joint_rotation_rad, &clustered)) continue;
+    if (MergeStillJoints(seq, grown, options.min_joint_rotation_rad, options.still_joint_union_ratio,
+                         options.clustering.union_fit_frames, &clustered))
+      continue;
     if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
   SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
@@ -641,6 +683,8 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                            &sum.naming, &sum.warnings);
   }
   sum.unused_markers.insert(sum.unused_markers.end(), kept.unused.begin(), kept.unused.end());
+  sum.unused_markers.insert(sum.unused_markers.end(), sum.rare_tracks.begin(),
+                            sum.rare_tracks.end());
   if (kept.undetermined_joint) sum.warnings.push_back("a joint is never determined");
   const std::vector<std::vector<int>>& markers_of_bone = kept.markers_of_bone;
   const TreeGeometry& geometry = kept.geometry;

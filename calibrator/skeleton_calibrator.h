@@ -43,6 +43,13 @@ struct SkeletonCalibrationOptions {
   // A joint between two bones with frames that turns less than this (RMS, radians) is no joint:
   // soft tissue split one bone in two, and they are merged.
   double min_joint_rotation_rad = 0.08;
+  // ... and so is a joint whose two bones, fitted as one rigid body, leave at most this many
+  // times the joint's own cost (the union's worst-marker RMS residual against the joint's RMS
+  // residual): a rigid union that fits
+  // nearly as well as the joint needs no joint. A joint that turns leaves its union centimetres
+  // (on 85_12 and 01_01 every limb joint 3-10 times its cost, the lumbar joint of 85_12 1.87
+  // times); the pieces of a trunk that the motion barely bends 1.6-1.7 (01_01). 0: off.
+  double still_joint_union_ratio = 1.75;
   // Two tracks of one bone never seen together whose places on the bone are this close are one
   // marker the labelling lost through an occlusion, metres (marker sets keep markers several
   // centimetres apart).
@@ -84,6 +91,9 @@ struct SkeletonCalibrationSummary {
   int merged_split_tracks = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;
+  // Of those, the tracks seen in too few frames to show which bone they move with (fewer than
+  // MarkerClusteringOptions::min_overlap_frames: a ghost), left out before the structure.
+  std::vector<int> rare_tracks;
   double seconds = 0;
   std::vector<std::string> warnings;
 };

@@ -213,10 +213,35 @@ TEST(CalibratorRealLabelled, Cmu8512FromFileLabels) {
   }
 }
 
-// Not met: 01_01 from the file's labels gives 20 bones with 42 markers (joint cost 3.7 mm) and
-// no humanoid: the jump moves both legs together and barely bends the elbows, so the trunk stays
-// in three pieces (CLAV C7 / STRN / T10 RSHO RBAC), RFHD leaves the head, the pelvis hangs below
-// the left thigh and the ghost RBAC-1 (8 frames) becomes a bone of its own.
+// What 01_01 from the file's labels already gives: the jump barely bends the spine, and the
+// pieces the clustering made of the trunk are one bone (their rigid union fits nearly as well as
+// the joints between them); the ghost RBAC-1 (8 frames) is left out as a rare track, warned about,
+// and every other marker is on a bone.
+TEST(CalibratorRealLabelled, Cmu0101TrunkIsOneBoneAndTheGhostIsLeftOut) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  std::cout << TreeWithLabels(c.value(), file->labels);
+  std::map<std::string, int> bone_of;
+  for (size_t m = 0; m < file->labels.size(); ++m) bone_of[file->labels[m]] = c->bone_of_marker[m];
+  for (const char* m : {"CLAV", "STRN", "T10", "RBAC"}) EXPECT_EQ(bone_of.at(m), bone_of.at("C7")) << m;
+  EXPECT_NE(bone_of.at("C7"), bone_of.at("LFWT"));
+  EXPECT_NE(bone_of.at("C7"), bone_of.at("LFHD"));
+  EXPECT_EQ(bone_of.at("RBAC-1"), -1);
+  ASSERT_EQ(c->summary.rare_tracks.size(), 1u);
+  EXPECT_EQ(file->labels[c->summary.rare_tracks[0]], "RBAC-1");
+  EXPECT_EQ(c->summary.unused_markers, c->summary.rare_tracks);
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+}
+
+// Not met: 01_01 from the file's labels gives 17 bones with 41 markers (joint cost 3.8 mm; the
+// ghost RBAC-1, 8 frames, is left out as a rare track) and no humanoid. The trunk is one bone now
+// (CLAV C7 STRN T10 RSHO RBAC: a rigid fit of its pieces left 1.6-1.7 times their joints' cost),
+// but the jump moves both legs together: the trunk hangs from the left thigh (that sphere fit
+// costs 9.9 mm on the samples, the pelvis-trunk joint 14.0 mm), LSHO and RFIN are one-marker
+// leaves on the right upper arm and RFHD one on the head.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -229,11 +254,11 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ExpectLongBonesMatchTheAsf(c->skeleton);
 }
 
-// Not met: from shuffled clouds 01_01 gives 19 bones, all 41 markers on a bone (the ghost
-// RBAC-1 is dropped by the labelling), joint cost 3.9 mm, but the tree does not match the
-// humanoid template (the same causes as from the file's labels above), so no bone is named and
-// the lengths cannot be compared with 01.asf (ASF bones run joint to joint: femur hip-knee, tibia
-// knee-ankle, humerus shoulder-elbow, radius elbow-wrist, as BoneLength measures).
+// Not met: from shuffled clouds 01_01 gives the same 17 bones with all 41 markers (the labelling
+// drops the ghost RBAC-1), joint cost 3.8 mm, and the same tree that does not match the humanoid
+// template (see above), so no bone is named and the lengths cannot be compared with 01.asf (ASF
+// bones run joint to joint: femur hip-knee, tibia knee-ankle, humerus shoulder-elbow, radius
+// elbow-wrist, as BoneLength measures).
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);

@@ -109,7 +109,8 @@ bool MergeStillJoints(const LabelledSequence& seq, const GrownStructure& grown,
   bool merged = false;
   for (const auto& j : grown.joints) {
     bool still = j.rotation_rad >= 0 && j.rotation_rad < min_rotation_rad;
-    if (!still && union_ratio > 0) {
+    // A joint never determined (infinite cost) is no evidence for a rigid union.
+    if (!still && union_ratio > 0 && std::isfinite(j.cost_m)) {
       std::vector<int> u = (*markers_of_bone)[j.bone_a];
       u.insert(u.end(), (*markers_of_bone)[j.bone_b].begin(), (*markers_of_bone)[j.bone_b].end());
       still = RigidUnionFit(seq, u, fit_frames) <= union_ratio * j.cost_m;

@@ -202,14 +202,17 @@ GymOptions Case(uint64_t seed, double scale, int per_bone, double ghosts, bool a
 INSTANTIATE_TEST_SUITE_P(
     Bodies, CalibratorPipeline,
     ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)},
-                      PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)}),
+                      PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)},
+                      PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
+                      PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
 
+// Not met: in a world with Y up and the actor facing away the tree is right and every joint of
+// the trunk and head within 1.1 mm, but the limbs are named on the wrong side (each Left joint
+// 180 mm (legs) to 380 mm (arms) from the truth's, 32 markers on the mirrored bone).
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_Bodies, CalibratorPipeline,
     ::testing::Values(
-        PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
-        PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)},
         PipelineCase{"WorldYUpFacingAway",
                      Case(5, 1.0, 0, 1, true,
                           Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())) *

@@ -85,6 +85,9 @@ Result<Skeleton> Skeleton::FromProto(const v1::SkeletonModel& model) {
     def.rest_rotation = ToEigen(b.rest_rotation());
     if (!Finite(def.rest_offset)) return InvalidArgument(at + ": rest_offset is not finite");
     def.length_m = b.length_m();
+    if (!(b.fit_rms_m() >= 0) || !std::isfinite(b.fit_rms_m()))
+      return InvalidArgument(at + ": fit_rms_m must be finite and not negative");
+    def.fit_rms_m = b.fit_rms_m();
     for (const auto& a : b.axes()) {
       Eigen::Vector3d axis = ToEigen(a);
       if (!Finite(axis) || axis.norm() < 1e-9) return InvalidArgument(at + ": zero or bad axis");
@@ -118,6 +121,9 @@ Result<Skeleton> Skeleton::FromProto(const v1::SkeletonModel& model) {
     if (it == bone_index.end()) return InvalidArgument(at + ": unknown bone '" + m.bone() + "'");
     MarkerDef def{m.name(), it->second, ToEigen(m.offset())};
     if (!Finite(def.offset)) return InvalidArgument(at + ": offset is not finite");
+    if (!(m.spread_m() >= 0) || !std::isfinite(m.spread_m()))
+      return InvalidArgument(at + ": spread_m must be finite and not negative");
+    def.spread_m = m.spread_m();
     s.bones_[def.bone].markers.push_back(i);
     marker_index[def.name] = i;
     s.markers_.push_back(std::move(def));
@@ -143,12 +149,14 @@ v1::SkeletonModel Skeleton::ToProto() const {
       limit->set_max_rad(l.max_rad);
     }
     b->set_length_m(def.length_m);
+    b->set_fit_rms_m(def.fit_rms_m);
   }
   for (const MarkerDef& def : markers_) {
     v1::ModelMarker* m = model.add_markers();
     m->set_name(def.name);
     m->set_bone(bones_[def.bone].name);
     model::ToProto(def.offset, m->mutable_offset());
+    m->set_spread_m(def.spread_m);
   }
   return model;
 }
@@ -157,6 +165,15 @@ int Skeleton::FindBone(const std::string& name) const {
   for (int i = 0; i < bone_count(); ++i)
     if (bones_[i].name == name) return i;
   return -1;
+}
+
+namespace {
+double Known(double v) { return std::isfinite(v) && v > 0 ? v : 0; }
+}  // namespace
+
+void Skeleton::set_bone_fit_rms(int bone, double rms_m) { bones_[bone].fit_rms_m = Known(rms_m); }
+void Skeleton::set_marker_spread(int marker, double spread_m) {
+  markers_[marker].spread_m = Known(spread_m);
 }
 
 int Skeleton::FindMarker(const std::string& name) const {

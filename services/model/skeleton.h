@@ -44,6 +44,9 @@ struct BoneDef {
   std::vector<int> markers;
   // Offset of this bone's parameters in the skeleton's parameter vector.
   int first_parameter = 0;
+  // How far from rigid the bone was on the calibration trial: RMS of its markers about their
+  // rigid fit, metres; 0 when unknown.
+  double fit_rms_m = 0;
 };
 
 struct MarkerDef {
@@ -51,6 +54,9 @@ struct MarkerDef {
   int bone = -1;
   // Position in the bone frame, metres.
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  // RMS distance from where the rigid fit of its bone put it on the calibration trial, metres;
+  // 0 when unknown.
+  double spread_m = 0;
 };
 
 // Number of parameters a joint contributes: FREE 6 (translation, rotation vector), BALL 3
@@ -86,6 +92,13 @@ class Skeleton {
   // Index by name, -1 when absent.
   int FindBone(const std::string& name) const;
   int FindMarker(const std::string& name) const;
+
+  // The calibrator's measure of non-rigidity (see BoneDef::fit_rms_m, MarkerDef::spread_m).
+  // Negative or non-finite values are taken as unknown (0).
+  void set_bone_fit_rms(int bone, double rms_m);
+  void set_marker_spread(int marker, double spread_m);
+  // Moves a marker on its bone (the tracker follows a marker re-placed between trials).
+  void set_marker_offset(int marker, const Eigen::Vector3d& offset) { markers_[marker].offset = offset; }
 
  private:
   std::string name_;

@@ -19,6 +19,31 @@ TEST(ModelSkeletonIo, WriteReadRoundTrip) {
   EXPECT_EQ(back->ToProto().SerializeAsString(), s.ToProto().SerializeAsString());
 }
 
+// The calibrator's non-rigidity measures travel through the file; a file without them (older
+// skeletons, the simulator's) reads them as 0, unknown.
+TEST(ModelSkeletonIo, SpreadsRoundTripAndDefaultToUnknown) {
+  const auto dir = mocap::testing::ScratchDir();
+  Skeleton s = Skeleton::FromProto(testing::PlanarArm()).value();
+  EXPECT_EQ(s.bone(1).fit_rms_m, 0);
+  EXPECT_EQ(s.marker(0).spread_m, 0);
+  s.set_bone_fit_rms(1, 0.0125);
+  s.set_marker_spread(0, 0.0031);
+  s.set_marker_spread(1, -1);  // not a spread: unknown
+  ASSERT_TRUE(WriteSkeleton(dir / "arm.skeleton.json", s).ok());
+  auto back = ReadSkeleton(dir / "arm.skeleton.json");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_DOUBLE_EQ(back->bone(1).fit_rms_m, 0.0125);
+  EXPECT_DOUBLE_EQ(back->marker(0).spread_m, 0.0031);
+  EXPECT_EQ(back->marker(1).spread_m, 0);
+
+  v1::SkeletonModel bad = testing::PlanarArm();
+  bad.mutable_markers(0)->set_spread_m(-0.01);
+  auto refused = Skeleton::FromProto(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("spread_m"), std::string::npos);
+  EXPECT_NE(refused.status().message().find(bad.markers(0).name()), std::string::npos);
+}
+
 TEST(ModelSkeletonIo, NameComesFromTheFileWhenAbsent) {
   const auto dir = mocap::testing::ScratchDir();
   v1::SkeletonModel m = testing::PlanarArm();

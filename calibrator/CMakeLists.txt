@@ -12,6 +12,7 @@ add_library(mocap_calibrator STATIC
   skeleton_parameters.cc
   template_matching.cc
   skeleton_calibrator.cc
+  marker_spread.cc
   c3d_input.cc
   calibration_report.cc)
 target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_formats mocap_base Eigen3::Eigen

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "calibrator/bone_motion.h"
+#include "calibrator/marker_spread.h"
 
 namespace mocap::calibrator {
 namespace {
@@ -638,6 +639,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
       ++lengths;
     }
   }
+  MeasureMarkerSpread(out.labelled, out.model_marker_of, out.joints, {}, &out.skeleton);
   sum.joint_cost_m = out.joints.empty() ? 0 : cost / out.joints.size();
   sum.length_inconsistency_m = lengths ? inconsistency / lengths : 0;
   sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +

@@ -32,7 +32,7 @@ bool ClassificationGraph::Compatible(const ActorModel& model, const FrameCloud& 
                                      const Hypothesis& parent, const Hypothesis& child,
                                      const TrackerOptions& options) {
   const model::JointDistanceTable& joint = model.tables.joint(child.bone);
-  const float tolerance = static_cast<float>(options.range_tolerance_m);
+  const float tolerance = static_cast<float>(model.joint_range_tolerance[child.bone]);
   const int np = std::min(joint.parent_size(), kMaxBoneMarkers);
   const int nc = std::min(joint.child_size(), kMaxBoneMarkers);
   for (int i = 0; i < np; ++i) {

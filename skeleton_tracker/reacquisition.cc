@@ -39,7 +39,7 @@ bool SkeletonTracker::Impl::WithinLimits(ActorState& a, int bone, int marker, in
   const model::Skeleton& s = a.model.skeleton;
   TurnTowards(a, bone, marker, point);
   return (a.trial_bones[bone] * s.marker(marker).offset - cloud.point(point)).norm() <=
-         options.reject_radius_m;
+         a.model.reject_radius[marker];
 }
 
 double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint,
@@ -62,7 +62,7 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
   }
   const int count = n;
   // The joint centre takes part when the markers alone do not pose the bone.
-  double limit = options.max_alignment_rms_m;
+  double limit = a.model.bone_alignment_rms[bone];
   if (count < 3) {
     model_points[n] = reach.anchor_local;
     observed[n++] = joint;
@@ -100,7 +100,7 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
              prediction > options.reach_single_marker_m * options.reach_single_marker_m) {
     return -std::numeric_limits<double>::infinity();
   }
-  const double e = rms / options.sigma_m;
+  const double e = rms / a.model.bone_sigma[bone];
   return 3.0 * count - 0.5 * e * e - prediction / (0.1 * 0.1 * chosen);
 }
 
@@ -117,7 +117,7 @@ void SkeletonTracker::Impl::ReachSearchSlots(ActorState& a, int bone,
     return;
   }
   const model::BoneDistanceTable& table = a.model.tables.bone(bone);
-  const double epsilon = options.epsilon_sigmas * options.sigma_m;
+  const double epsilon = options.epsilon_sigmas * a.model.bone_sigma[bone];
   const int i = reach.slot_marker[depth];
   for (int c = 0; c < reach.candidate_count[depth]; ++c) {
     const int p = reach.candidates[depth][c];
@@ -146,8 +146,8 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
   const model::JointDistanceTable& across = a.model.tables.joint(bone);
   const int parent_markers =
       def.parent < 0 ? 0 : std::min<int>(kMaxBoneMarkers, s.bone(def.parent).markers.size());
-  const double epsilon = options.epsilon_sigmas * options.sigma_m;
-  const float tolerance = static_cast<float>(options.range_tolerance_m);
+  const double epsilon = options.epsilon_sigmas * a.model.bone_sigma[bone];
+  const float tolerance = static_cast<float>(a.model.joint_range_tolerance[bone]);
   reach.slots = reach.fixed = 0;
   for (int i = 0; i < n; ++i) {
     const int m = def.markers[i];
@@ -323,7 +323,7 @@ bool SkeletonTracker::Impl::ReachRoot(ActorState& a, int actor_index) {
     }
     if (n < 3) continue;
     const RigidAlignment alignment = AlignRigid(model_points.data(), observed.data(), n);
-    if (!alignment.full_pose || alignment.rms_m > options.max_alignment_rms_m) continue;
+    if (!alignment.full_pose || alignment.rms_m > a.model.bone_alignment_rms[c]) continue;
     return ReachBone(a, actor_index, 0, options.reach_shell_m, child.rest_offset,
                      alignment.transform.translation());
   }

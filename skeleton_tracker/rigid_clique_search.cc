@@ -54,7 +54,7 @@ void RigidCliqueSearch::BuildGraph(const ActorModel& model, int bone, const Fram
   graph_.Reset(v);
   statistics_.vertices = v;
   statistics_.edges = 0;
-  const double epsilon = options.epsilon_sigmas * options.sigma_m;
+  const double epsilon = options.epsilon_sigmas * table.sigma_m;
   for (int a = 0; a < v; ++a)
     for (int b = a + 1; b < v; ++b) {
       if (vertex_marker_[a] == vertex_marker_[b] || vertex_point_[a] == vertex_point_[b]) continue;
@@ -88,7 +88,7 @@ bool RigidCliqueSearch::MakeHypothesis(const ActorModel& model, int bone, const 
   h->full_pose = a.full_pose;
   h->alignment_rms_m = a.rms_m;
   h->prediction_rms_m = prior ? std::sqrt(prediction / h->count) : 0;
-  if (a.rms_m > options.max_alignment_rms_m) return false;
+  if (a.rms_m > model.bone_alignment_rms[bone]) return false;
   // Pruning against the predicted pose (paper 5.1 step 3): a limb turned too far, and away from
   // where its markers were expected, is not it. Turned alone is not enough: a prediction stuck in
   // the mirror image of the true pose about two markers would otherwise prune the truth forever.
@@ -96,7 +96,7 @@ bool RigidCliqueSearch::MakeHypothesis(const ActorModel& model, int bone, const 
     const Eigen::Quaterniond turn(prior->bone.linear().transpose() * a.transform.linear());
     if (2 * std::acos(std::min(1.0, std::abs(turn.w()))) > prior->max_rotation_rad) return false;
   }
-  const double e = a.rms_m / options.sigma_m;
+  const double e = a.rms_m / model.bone_sigma[bone];
   const double g = prior ? h->prediction_rms_m / (0.5 * prior->gate_m) : 0;
   h->score = kMarkerWeight * h->count - e * e - g * g;
   return true;

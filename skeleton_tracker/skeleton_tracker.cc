@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "services/model/kinematics.h"
@@ -75,7 +76,7 @@ void SkeletonTracker::Impl::BuildPool(ActorState& a, int actor_index) {
     lo = lo.cwiseMin(m);
     hi = hi.cwiseMax(m);
   }
-  double widest = options.label_radius_m;
+  double widest = a.model.widest_label_radius;
   for (int b = 0; b < a.model.skeleton.bone_count(); ++b) widest = std::max(widest, Gate(a, b));
   lo.array() -= widest;
   hi.array() += widest;
@@ -368,7 +369,6 @@ void SkeletonTracker::Impl::FitSelected(ActorState& a) {
 
 void SkeletonTracker::Impl::LabelPass() {
   label_candidates.clear();
-  const float radius = static_cast<float>(options.label_radius_m);
   for (int ai = 0; ai < static_cast<int>(actors.size()); ++ai) {
     ActorState& a = actors[ai];
     if (!a.found) continue;
@@ -377,6 +377,7 @@ void SkeletonTracker::Impl::LabelPass() {
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
       if (a.marker_point[m] >= 0) continue;
+      const float radius = static_cast<float>(a.model.label_radius[m]);
       for (int p : a.pool) {
         if (cloud.owner(p) >= 0) continue;
         const float d = static_cast<float>((cloud.point(p) - a.fitted_markers[m]).norm());
@@ -391,6 +392,37 @@ void SkeletonTracker::Impl::LabelPass() {
     if (a.marker_point[c.marker] >= 0 || cloud.owner(c.point) >= 0) continue;
     a.marker_point[c.marker] = c.point;
     cloud.Claim(c.point, c.actor, c.marker);
+    a.dirty = true;
+  }
+  for (int ai = 0; ai < static_cast<int>(actors.size()); ++ai)
+    if (actors[ai].found) LabelUnambiguous(actors[ai], ai);
+}
+
+// See TrackerOptions::spread_unambiguous; markers without a measured spread take no part.
+void SkeletonTracker::Impl::LabelUnambiguous(ActorState& a, int actor_index) {
+  const model::Skeleton& s = a.model.skeleton;
+  for (int m = 0; m < s.marker_count(); ++m) {
+    if (a.marker_point[m] >= 0 || a.model.unambiguous_radius[m] <= a.model.label_radius[m]) continue;
+    int best = -1;
+    double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
+    for (int p : a.pool) {
+      if (cloud.owner(p) >= 0) continue;
+      const double d = (cloud.point(p) - a.fitted_markers[m]).norm();
+      if (d < d1) {
+        d2 = d1;
+        d1 = d;
+        best = p;
+      } else {
+        d2 = std::min(d2, d);
+      }
+    }
+    if (best < 0 || d1 > a.model.unambiguous_radius[m] || d2 < 2 * d1) continue;
+    bool nearest = true;
+    for (int o = 0; o < s.marker_count() && nearest; ++o)
+      nearest = o == m || a.marker_point[o] >= 0 || (cloud.point(best) - a.fitted_markers[o]).norm() >= d1;
+    if (!nearest) continue;
+    a.marker_point[m] = best;
+    cloud.Claim(best, actor_index, m);
     a.dirty = true;
   }
 }
@@ -409,21 +441,24 @@ bool SkeletonTracker::Impl::VerifyLabels(ActorState& a, int actor_index) {
                            a.params);
     a.dirty = false;
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
+    // The worst label in units of its marker's reject radius.
     double worst = 0;
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
       if (a.marker_point[m] >= 0)
-        worst = std::max(worst, (cloud.point(a.marker_point[m]) - a.fitted_markers[m]).norm());
+        worst = std::max(worst, (cloud.point(a.marker_point[m]) - a.fitted_markers[m]).norm() /
+                                    a.model.reject_radius[m]);
     }
     // One label far off (a point of another actor or a ghost taken for an occluded limb) drags
     // the fit, and with it labels that are right past the reject radius: then only the worst
     // go, and the fit runs again without them.
-    outlier = worst > 2 * options.reject_radius_m;
-    const double limit = outlier ? 0.5 * worst : options.reject_radius_m;
+    outlier = worst > 2;
+    const double limit = outlier ? 0.5 * worst : 1.0;
     bool dropped = false;
     for (int m = 0; m < s.marker_count(); ++m) {
       const int p = a.marker_point[m];
-      if (p < 0 || (cloud.point(p) - a.fitted_markers[m]).norm() <= limit) continue;
+      if (p < 0 || (cloud.point(p) - a.fitted_markers[m]).norm() <= limit * a.model.reject_radius[m])
+        continue;
       cloud.Release(p);
       a.marker_point[m] = -1;
       dropped = true;
@@ -440,7 +475,7 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
   int labelled = 0;
   for (int m = 0; m < s.marker_count(); ++m) labelled += a.marker_point[m] >= 0 ? 1 : 0;
   const bool tracking = a.found && labelled >= std::min(options.min_labelled_markers, s.marker_count()) &&
-                        a.fit.rms_m <= options.max_tracking_rms_m;
+                        a.fit.rms_m <= a.model.max_tracking_rms;
   if (!tracking) {
     ReleaseClaims(actor_index);
     std::fill(a.marker_point.begin(), a.marker_point.end(), -1);
@@ -478,9 +513,63 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
       smoother.Update(a.chain_seen[b] || !smoother.initialised() ? v : smoother.Current());
     }
   }
+  AdaptOffsets(a);
   std::copy(a.params.begin(), a.params.end(), a.last_good.begin());
   a.has_track = true;
   a.lost_frames = 0;
+}
+
+// A marker re-placed between trials sits a centimetre or two from its calibrated offset on the
+// bone. Its offset follows a running mean of where it is seen in the bone's frame, bounded so
+// that a wrong label cannot drag it: only a label within the marker's label radius, with the
+// next nearest point at least twice as far, on a bone posed by two labelled markers or more,
+// moves it, by offset_adaptation_rate of its residual (at most rate x label radius per frame);
+// and it never leaves the sphere of max_offset_drift_m about the calibrated offset. A bone
+// whose markers moved by a millimetre since its distance table was built gets the table rebuilt
+// (in place) and the range tolerance across its joints widened by the drift.
+void SkeletonTracker::Impl::AdaptOffsets(ActorState& a) {
+  if (options.offset_adaptation_rate <= 0 || a.initialising) return;
+  model::Skeleton& s = a.model.skeleton;
+  model::ForwardKinematics(s, a.params.data(), a.bones.data());
+  for (int b = 0; b < s.bone_count(); ++b) {
+    const model::BoneDef& bone = s.bone(b);
+    int labelled = 0;
+    for (int m : bone.markers) labelled += a.marker_point[m] >= 0;
+    if (labelled < 2) continue;
+    const Eigen::Isometry3d bone_from_world = a.bones[b].inverse();
+    bool moved = false;
+    for (int m : bone.markers) {
+      const int p = a.marker_point[m];
+      if (p < 0) continue;
+      const Eigen::Vector3d fitted = a.bones[b] * s.marker(m).offset;
+      const double r = (cloud.point(p) - fitted).norm();
+      if (r > a.model.label_radius[m]) continue;
+      bool alone = true;
+      for (int q : a.pool)
+        if (q != p && (cloud.point(q) - fitted).norm() < 2 * r) alone = false;
+      if (!alone) continue;
+      const Eigen::Vector3d seen = bone_from_world * cloud.point(p);
+      Eigen::Vector3d offset =
+          s.marker(m).offset + options.offset_adaptation_rate * (seen - s.marker(m).offset);
+      const Eigen::Vector3d drift = offset - a.calibrated_offsets[m];
+      if (drift.norm() > options.max_offset_drift_m)
+        offset = a.calibrated_offsets[m] + drift * (options.max_offset_drift_m / drift.norm());
+      s.set_marker_offset(m, offset);
+      moved |= (offset - a.table_offsets[m]).norm() > 0.001;
+    }
+    if (!moved) continue;
+    a.model.tables.UpdateBone(s, b);
+    for (int m : bone.markers) a.table_offsets[m] = s.marker(m).offset;
+    auto drift_of = [&](int c) {
+      double d = 0;
+      for (int m : s.bone(c).markers) d = std::max(d, (s.marker(m).offset - a.calibrated_offsets[m]).norm());
+      return d;
+    };
+    for (int c : bone.children)
+      a.model.joint_range_tolerance[c] = a.base_range_tolerance[c] + drift_of(b) + drift_of(c);
+    if (b > 0)
+      a.model.joint_range_tolerance[b] = a.base_range_tolerance[b] + drift_of(b) + drift_of(bone.parent);
+  }
 }
 
 void SkeletonTracker::Impl::Output(const ActorState& a, ActorFrame* out) const {
@@ -562,6 +651,10 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     a.bone_seen.assign(s.bone_count(), 0);
     a.chain_seen.assign(s.bone_count(), 0);
     a.posed.assign(s.bone_count(), 0);
+    a.calibrated_offsets.resize(s.marker_count());
+    for (int m = 0; m < s.marker_count(); ++m) a.calibrated_offsets[m] = s.marker(m).offset;
+    a.table_offsets = a.calibrated_offsets;
+    a.base_range_tolerance = a.model.joint_range_tolerance;
     a.graph.Prepare(a.model, std::max(options.max_hypotheses, options.max_hypotheses_initialising) * 2);
     a.fitter.Prepare(a.model);
     a.targets.resize(s.marker_count());

@@ -104,6 +104,7 @@ class SkeletonTracker {
   void Reset();
 
   int actor_count() const;
+  // The actor's skeleton as tracked: marker offsets follow the markers seen (offset adaptation).
   const model::Skeleton& skeleton(int actor) const;
   const TrackerOptions& options() const;
 

@@ -38,6 +38,15 @@ Status TrackerOptions::Validate() const {
            Range("max_tracking_rms_m", max_tracking_rms_m, 1e-4, 1),
            Range("max_points", max_points, 1, 1 << 16),
            Range("max_coordinate_m", max_coordinate_m, 1, 1e9),
+           Range("spread_sigma", spread_sigma, 0, 100),
+           Range("spread_alignment", spread_alignment, 0, 100),
+           Range("spread_range", spread_range, 0, 100),
+           Range("spread_label", spread_label, 0, 100),
+           Range("spread_reject", spread_reject, spread_label, 100),
+           Range("spread_tracking", spread_tracking, 0, 100),
+           Range("spread_unambiguous", spread_unambiguous, 0, 100),
+           Range("offset_adaptation_rate", offset_adaptation_rate, 0, 1),
+           Range("max_offset_drift_m", max_offset_drift_m, 0, 0.5),
        })
     if (!s.ok()) return s;
   return Status::Ok();

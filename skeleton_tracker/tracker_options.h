@@ -76,7 +76,33 @@ struct TrackerOptions {
   int max_points = 4096;
   // Coordinates beyond this magnitude (metres) are treated like NaN: not a marker.
   double max_coordinate_m = 1000;
-  // Distance tables; their sigma_m is set from sigma_m above.
+  // Tolerances per bone and per marker from how far from rigid the calibrator measured them
+  // (BoneDef::fit_rms_m, MarkerDef::spread_m; 0 = unknown and the fixed tolerances above hold).
+  // Each is the larger of the fixed tolerance and this many times the measure, so a rigid bone
+  // keeps the tight tolerances that keep ghosts out and a fleshy one gets what it needs:
+  // the bone's sigma (clique scores and edges), its largest alignment RMS, the range tolerance
+  // across a joint (times the sum of both bones' RMS), a marker's label and reject radius, and
+  // the actor's largest tracking RMS (times the RMS over all its markers).
+  double spread_sigma = 0.6;
+  double spread_alignment = 1.8;
+  double spread_range = 1.5;
+  double spread_label = 4.0;
+  double spread_reject = 4.5;
+  double spread_tracking = 2.5;
+  // A marker with a measured spread also takes the nearest free point within this many times its
+  // spread when that point is unambiguous (the next free point at least twice as far, no other
+  // unlabelled marker of the actor nearer): a shoulder marker sits on the shoulder blade, not on
+  // the upper arm it is modelled on, and moves 5-7 cm from its offset as the arm rises. Its
+  // reject radius is at least as wide.
+  double spread_unambiguous = 6.0;
+  // Markers re-placed between trials: each confidently labelled marker's offset follows a running
+  // mean of where it is seen in its bone's frame, with this weight per frame (0: off). A label
+  // feeds it only when its residual is within the marker's label radius, the next nearest point
+  // is at least twice as far, and its bone has at least two other labelled markers; the offset
+  // never moves further than max_offset_drift_m from the calibrated one, metres.
+  double offset_adaptation_rate = 0.01;
+  double max_offset_drift_m = 0.03;
+  // Distance tables; their sigma_m is set from sigma_m above, fit_rms_sigmas from spread_sigma.
   model::MarkerDistanceTableOptions tables;
 
   // The first bad field, named, with its valid range.

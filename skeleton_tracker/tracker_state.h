@@ -53,6 +53,11 @@ struct ActorState {
   std::vector<int> ik_chain, ik_markers;
   std::vector<Eigen::Vector3d> ik_targets;
   std::vector<uint8_t> posed;        // per bone, re-acquisition: its pose is known this frame
+  // Offset adaptation (TrackerOptions::offset_adaptation_rate): per model marker the calibrated
+  // offset and the one the bone's distance table was last built with; per bone the range
+  // tolerance across its joint before any drift.
+  std::vector<Eigen::Vector3d> calibrated_offsets, table_offsets;
+  std::vector<double> base_range_tolerance;
   bool dirty = false;
 };
 
@@ -101,6 +106,7 @@ struct SkeletonTracker::Impl {
   void FillIn(ActorState& a, int actor_index);
   void FitSelected(ActorState& a);
   void LabelPass();
+  void LabelUnambiguous(ActorState& a, int actor_index);
   // Refits and drops labels far from the fit; true when it dropped any.
   bool VerifyLabels(ActorState& a, int actor_index);
   bool Reacquire(ActorState& a, int actor_index);
@@ -114,6 +120,8 @@ struct SkeletonTracker::Impl {
   bool WithinLimits(ActorState& a, int bone, int marker, int point);
   void TurnTowards(ActorState& a, int bone, int marker, int point);
   void Finalize(ActorState& a, int actor_index);
+  // Moves the offsets of confidently labelled markers a step towards where they were seen.
+  void AdaptOffsets(ActorState& a);
   void Output(const ActorState& a, ActorFrame* out) const;
 };
 

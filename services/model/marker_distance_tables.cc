@@ -27,14 +27,11 @@ double Lerp(const std::vector<JointLimit>& limits, int k, double u, double lo, d
   return lo + u * (hi - lo);
 }
 
-BoneDistanceTable BuildBoneTable(const Skeleton& skeleton, int b,
-                                 const MarkerDistanceTableOptions& options) {
-  BoneDistanceTable t;
-  t.bone = b;
-  t.markers = skeleton.bone(b).markers;
-  t.bin_m = options.score_bin_m;
+// Distances and correlation scores of a bone table from the skeleton's offsets; t.bone, t.bin_m
+// and t.sigma_m are set. Every pair's Gaussian is evaluated within 6 sigma of its distance only
+// (beyond, it is below 2e-8): the table is cheap enough to refresh while tracking.
+void FillBoneTable(const Skeleton& skeleton, BoneDistanceTable& t) {
   const int n = t.size();
-  t.distance.assign(n * n, 0.0);
   double longest = 0;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) {
@@ -43,20 +40,34 @@ BoneDistanceTable BuildBoneTable(const Skeleton& skeleton, int b,
       t.distance[i * n + j] = d;
       longest = std::max(longest, d);
     }
-  if (n < 2) return t;
-  const int bins = static_cast<int>((longest + 6 * options.sigma_m) / options.score_bin_m) + 2;
-  t.scores.assign(bins, 0.f);
-  const double inv = 1.0 / (2 * options.sigma_m * options.sigma_m);
-  for (int k = 0; k < bins; ++k) {
-    const double d = k * options.score_bin_m;
-    double best = 0;
-    for (int i = 0; i < n; ++i)
-      for (int j = i + 1; j < n; ++j) {
-        const double e = d - t.distance[i * n + j];
-        best = std::max(best, std::exp(-e * e * inv));
+  if (n < 2) return;
+  const double reach = 6 * t.sigma_m;
+  const int bins = static_cast<int>((longest + reach) / t.bin_m) + 2;
+  if (static_cast<int>(t.scores.size()) < bins) t.scores.resize(bins);
+  std::fill(t.scores.begin(), t.scores.end(), 0.f);
+  const double inv = 1.0 / (2 * t.sigma_m * t.sigma_m);
+  const int last = static_cast<int>(t.scores.size()) - 1;
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      const double dij = t.distance[i * n + j];
+      const int lo = std::max(0, static_cast<int>((dij - reach) / t.bin_m));
+      const int hi = std::min(last, static_cast<int>((dij + reach) / t.bin_m) + 1);
+      for (int k = lo; k <= hi; ++k) {
+        const double e = k * t.bin_m - dij;
+        t.scores[k] = std::max(t.scores[k], static_cast<float>(std::exp(-e * e * inv)));
       }
-    t.scores[k] = static_cast<float>(best);
-  }
+    }
+}
+
+BoneDistanceTable BuildBoneTable(const Skeleton& skeleton, int b,
+                                 const MarkerDistanceTableOptions& options) {
+  BoneDistanceTable t;
+  t.bone = b;
+  t.markers = skeleton.bone(b).markers;
+  t.bin_m = options.score_bin_m;
+  t.sigma_m = std::max(options.sigma_m, options.fit_rms_sigmas * skeleton.bone(b).fit_rms_m);
+  t.distance.assign(t.size() * t.size(), 0.0);
+  FillBoneTable(skeleton, t);
   return t;
 }
 
@@ -191,6 +202,10 @@ void SampleJointRange(const BoneDef& bone, int k, int count, double* params) {
   }
 }
 
+void MarkerDistanceTables::UpdateBone(const Skeleton& skeleton, int b) {
+  FillBoneTable(skeleton, bones_[b]);
+}
+
 int JointDistanceTable::TripleIndex(int x, int y, int z) const {
   // Triples were generated in (x, y, z) lexicographic order; count those before this one.
   const int np = parent_size(), nn = combined_size();
@@ -224,6 +239,8 @@ Result<MarkerDistanceTables> MarkerDistanceTables::Build(
   if (!(options.sigma_m > 0) || !(options.score_bin_m > 0) || !(options.multi_marker_bin_m > 0))
     return InvalidArgument("marker distance tables: sigma_m, score_bin_m and multi_marker_bin_m "
                            "must be positive");
+  if (!(options.fit_rms_sigmas >= 0))
+    return InvalidArgument("marker distance tables: fit_rms_sigmas must not be negative");
   if (skeleton.bone_count() == 0) return InvalidArgument("marker distance tables: no bones");
   MarkerDistanceTables tables;
   tables.options_ = options;

@@ -33,6 +33,9 @@ struct MarkerDistanceTableOptions {
   int joint_samples = 16384;
   // Bin width of d(x, y) in the multi-marker tables, metres (the paper: "multiple millimetres").
   double multi_marker_bin_m = 0.005;
+  // A bone the calibrator measured as less rigid than sigma_m allows gets its own, wider sigma:
+  // max(sigma_m, fit_rms_sigmas * BoneDef::fit_rms_m). 0 keeps sigma_m for every bone.
+  double fit_rms_sigmas = 0;
 };
 
 // The rigid clique of one bone: its markers and their model distances.
@@ -45,6 +48,8 @@ struct BoneDistanceTable {
   // Correlation scores by distance bin (bin width score_bin_m); distances past the end score 0.
   std::vector<float> scores;
   double bin_m = 0.0005;
+  // The sigma of this bone's scores, metres (see MarkerDistanceTableOptions::fit_rms_sigmas).
+  double sigma_m = 0.003;
 
   int size() const { return static_cast<int>(markers.size()); }
   double Distance(int i, int j) const { return distance[i * markers.size() + j]; }
@@ -105,6 +110,10 @@ class MarkerDistanceTables {
   // The table of the joint that moves bone `b` (b > 0; index 0, the root, is empty).
   const JointDistanceTable& joint(int b) const { return joints_[b]; }
   const MarkerDistanceTableOptions& options() const { return options_; }
+  // Recomputes the rigid-clique table of bone `b` from the skeleton's current marker offsets (the
+  // tracker follows markers re-placed on the bone). Keeps sigma; allocates nothing unless the
+  // bone's longest distance grew past the table's end (then the score table grows once).
+  void UpdateBone(const Skeleton& skeleton, int b);
 
  private:
   MarkerDistanceTableOptions options_;

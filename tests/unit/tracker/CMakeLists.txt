@@ -7,3 +7,6 @@ mocap_add_test(NAME tracker_sim_test
 mocap_add_test(NAME tracker_real_data_test
   SOURCES tracker_real_data_test.cc
   LIBS mocap_tracker mocap_formats mocap_calibrator)
+mocap_add_test(NAME tracker_spread_test
+  SOURCES tracker_spread_test.cc test_skeleton.cc
+  LIBS mocap_tracker mocap_calibrator)

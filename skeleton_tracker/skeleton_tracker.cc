@@ -546,7 +546,7 @@ void SkeletonTracker::Impl::AdaptOffsets(ActorState& a) {
       if (r > a.model.label_radius[m]) continue;
       bool alone = true;
       for (int q : a.pool)
-        if (q != p && (cloud.point(q) - fitted).norm() < 2 * r) alone = false;
+        if (q != p && (cloud.point(q) - fitted).norm() < std::max(2 * r, a.model.label_radius[m])) alone = false;
       if (!alone) continue;
       const Eigen::Vector3d seen = bone_from_world * cloud.point(p);
       Eigen::Vector3d offset =

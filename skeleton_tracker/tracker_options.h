@@ -94,7 +94,7 @@ struct TrackerOptions {
   // unlabelled marker of the actor nearer): a shoulder marker sits on the shoulder blade, not on
   // the upper arm it is modelled on, and moves 5-7 cm from its offset as the arm rises. Its
   // reject radius is at least as wide.
-  double spread_unambiguous = 6.0;
+  double spread_unambiguous = 8.0;
   // Markers re-placed between trials: each confidently labelled marker's offset follows a running
   // mean of where it is seen in its bone's frame, with this weight per frame (0: off). A label
   // feeds it only when its residual is within the marker's label radius, the next nearest point

@@ -21,15 +21,14 @@ namespace {
 
 using Frames = testing::ShuffledFrames;
 
-// Not met: the calibrator now gives the 15-bone, 41-marker humanoid from 85_12, but 85_02's labels
-// agree 0.802 (6377 of 33210 points unlabelled, 802 of 810 frames tracked; 2026-12-15). Measured
-// causes: real bones are far less rigid than the tracker's tolerances (sigma 4 mm, label radius
-// 20 mm) allow: a rigid fit of the calibrated chest leaves 14 mm RMS, the upper arm with LSHO
-// 15 mm, the pelvis 6 mm; some markers sit 1-2 cm elsewhere on their bone in the other trial
-// (LUPA-LELB 126.6 mm in 85_12, 105.1 mm in 85_02); and in frames 450-719 the trunk and shoulders
-// bend away from one rigid chest. Joint limits and types are not the cause. Kept, disabled, as
-// the open requirement of the skeleton-tracking issue.
-TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
+// Met since the tracker takes its tolerances per bone and per marker from the spread the
+// calibrator measured (sigma, alignment RMS, range tolerance, label and reject radii), follows
+// markers re-placed between the trials (offset adaptation) and lets a marker that slides on its
+// bone (LSHO on the shoulder blade, 5-7 cm from its offset as the arm rises) take an
+// unambiguous point: 85_02's labels agree 0.99566 (136 of 33210 points unlabelled, 810 of 810
+// frames tracked; 2026-12-15; before, 0.802 with 6377 unlabelled). Without the spreads 0.921,
+// without the offset adaptation 0.833.
+TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
   Result<formats::C3dFile> calibration_c3d = formats::ReadC3d(calibration_path);
@@ -98,9 +97,9 @@ TEST(TrackerRealData, DISABLED_CalibratedOnCmu85_12TracksCmu85_02) {
 
 // The tracker's side alone: the skeleton is calibrated from 85_12's own labels (steps 2-5 of the
 // calibrator on the file's trajectories, no labelling), so every model marker is known to be one
-// file label; then 85_02 is tracked from shuffled points and its labels compared. Not met, for
-// the causes above: labels agree 0.777 (6962 points unlabelled; 2026-12-15).
-TEST(TrackerRealData, DISABLED_TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
+// file label; then 85_02 is tracked from shuffled points and its labels compared. Met: labels
+// agree 0.99464 (146 points unlabelled; 2026-12-15; before the per-bone tolerances 0.777).
+TEST(TrackerRealData, TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
   Result<formats::C3dFile> calibration_c3d = formats::ReadC3d(calibration_path);

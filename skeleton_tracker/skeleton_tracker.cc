@@ -524,7 +524,9 @@ void SkeletonTracker::Impl::Finalize(ActorState& a, int actor_index) {
 // that a wrong label cannot drag it: only a label within the marker's label radius, with the
 // next nearest point at least twice as far, on a bone posed by two labelled markers or more,
 // moves it, by offset_adaptation_rate of its residual (at most rate x label radius per frame);
-// and it never leaves the sphere of max_offset_drift_m about the calibrated offset. A bone
+// and it never leaves the sphere of max_offset_drift_m about the calibrated offset. Only markers
+// the calibrator measured (spread_m > 0) adapt: a skeleton without spreads (the simulator's
+// truth, an older file) is tracked as it is. A bone
 // whose markers moved by a millimetre since its distance table was built gets the table rebuilt
 // (in place) and the range tolerance across its joints widened by the drift.
 void SkeletonTracker::Impl::AdaptOffsets(ActorState& a) {
@@ -540,7 +542,7 @@ void SkeletonTracker::Impl::AdaptOffsets(ActorState& a) {
     bool moved = false;
     for (int m : bone.markers) {
       const int p = a.marker_point[m];
-      if (p < 0) continue;
+      if (p < 0 || s.marker(m).spread_m <= 0) continue;
       const Eigen::Vector3d fitted = a.bones[b] * s.marker(m).offset;
       const double r = (cloud.point(p) - fitted).norm();
       if (r > a.model.label_radius[m]) continue;

@@ -99,7 +99,8 @@ struct TrackerOptions {
   // mean of where it is seen in its bone's frame, with this weight per frame (0: off). A label
   // feeds it only when its residual is within the marker's label radius, the next nearest point
   // is at least twice as far, and its bone has at least two other labelled markers; the offset
-  // never moves further than max_offset_drift_m from the calibrated one, metres.
+  // never moves further than max_offset_drift_m from the calibrated one, metres. Markers without
+  // a measured spread (MarkerDef::spread_m = 0) keep their offsets.
   double offset_adaptation_rate = 0.01;
   double max_offset_drift_m = 0.03;
   // Distance tables; their sigma_m is set from sigma_m above, fit_rms_sigmas from spread_sigma.

@@ -136,6 +136,8 @@ struct Replaced {
 Replaced ReplacedMarker(const Eigen::Vector3d& moved) {
   Replaced r;
   r.calibrated = MakeTestSkeleton();
+  // Calibrated: every marker measured, and found rigid (1 mm keeps every default tolerance).
+  for (int m = 0; m < r.calibrated.marker_count(); ++m) r.calibrated.set_marker_spread(m, 0.001);
   r.truth = r.calibrated;
   r.marker = r.calibrated.bone(r.calibrated.FindBone("LeftUpperArm")).markers[1];
   r.moved = moved;
@@ -208,16 +210,22 @@ TEST(TrackerOffsetAdaptation, NeverMovesAnOffsetFurtherThanTheBound) {
             0.0039);
 }
 
-TEST(TrackerOffsetAdaptation, OffWhenTheRateIsZero) {
-  const Replaced r = ReplacedMarker({0.012, 0.0, -0.008});
+TEST(TrackerOffsetAdaptation, OffWhenTheRateIsZeroOrTheSpreadUnknown) {
+  Replaced r = ReplacedMarker({0.012, 0.0, -0.008});
   TrackerOptions options;
   options.offset_adaptation_rate = 0;
   Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({r.calibrated}, options);
   ASSERT_TRUE(tracker.ok());
   TrackAndCount(r, options, 240, tracker.value().get());
-  const model::Skeleton& followed = tracker.value()->skeleton(0);
-  for (int m = 0; m < followed.marker_count(); ++m)
-    EXPECT_EQ(followed.marker(m).offset, r.calibrated.marker(m).offset);
+  for (int m = 0; m < r.calibrated.marker_count(); ++m)
+    EXPECT_EQ(tracker.value()->skeleton(0).marker(m).offset, r.calibrated.marker(m).offset);
+  // The simulator's truth skeletons carry no spreads: nothing to adapt.
+  for (int m = 0; m < r.calibrated.marker_count(); ++m) r.calibrated.set_marker_spread(m, 0);
+  tracker = SkeletonTracker::Create({r.calibrated}, TrackerOptions{});
+  ASSERT_TRUE(tracker.ok());
+  TrackAndCount(r, TrackerOptions{}, 240, tracker.value().get());
+  for (int m = 0; m < r.calibrated.marker_count(); ++m)
+    EXPECT_EQ(tracker.value()->skeleton(0).marker(m).offset, r.calibrated.marker(m).offset);
 }
 
 }  // namespace

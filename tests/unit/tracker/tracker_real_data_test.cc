@@ -27,7 +27,11 @@ using Frames = testing::ShuffledFrames;
 // bone (LSHO on the shoulder blade, 5-7 cm from its offset as the arm rises) take an
 // unambiguous point: 85_02's labels agree 0.99566 (136 of 33210 points unlabelled, 810 of 810
 // frames tracked; 2026-12-15; before, 0.802 with 6377 unlabelled). Without the spreads 0.921,
-// without the offset adaptation 0.833.
+// without the offset adaptation 0.899, without unambiguous points 0.980. The figure is sensitive
+// to the unambiguous-point radius (7 spreads: 0.992; 10: 0.973; the own-labels test below 0.978
+// and 0.973). No third trial of subject 85 is stored and 85_02 is too short to calibrate from;
+// a skeleton from 85_12's first 4000 frames (which the calibrator cannot name as a humanoid)
+// tracks its last 499 at 0.903 (0.800 with the fixed tolerances).
 TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");

@@ -68,6 +68,9 @@ BoneDistanceTable BuildBoneTable(const Skeleton& skeleton, int b,
   t.sigma_m = std::max(options.sigma_m, options.fit_rms_sigmas * skeleton.bone(b).fit_rms_m);
   t.distance.assign(t.size() * t.size(), 0.0);
   FillBoneTable(skeleton, t);
+  // Room for the bone's distances to grow by 10 cm when the tracker moves its markers
+  // (UpdateBone) without allocating.
+  t.scores.reserve(t.scores.size() + static_cast<size_t>(0.1 / t.bin_m));
   return t;
 }
 

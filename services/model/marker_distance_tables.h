@@ -112,7 +112,7 @@ class MarkerDistanceTables {
   const MarkerDistanceTableOptions& options() const { return options_; }
   // Recomputes the rigid-clique table of bone `b` from the skeleton's current marker offsets (the
   // tracker follows markers re-placed on the bone). Keeps sigma; allocates nothing unless the
-  // bone's longest distance grew past the table's end (then the score table grows once).
+  // bone's longest distance grew by more than 10 cm (then the score table grows once).
   void UpdateBone(const Skeleton& skeleton, int b);
 
  private:

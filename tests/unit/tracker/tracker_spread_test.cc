@@ -4,7 +4,10 @@
 // adaptation), bounded so that it cannot be dragged further than allowed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <random>
 
 #include "calibrator/marker_spread.h"
@@ -12,6 +15,20 @@
 #include "skeleton_tracker/actor_model.h"
 #include "skeleton_tracker/skeleton_tracker.h"
 #include "tests/unit/tracker/test_skeleton.h"
+
+// Every allocation of this test binary is counted (as in tracker_core_test), so that a test can
+// show that tracking with measured spreads allocates nothing per frame.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+std::atomic<int64_t> allocations{0};
+}  // namespace
+void* operator new(std::size_t size) {
+  ++allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mocap::tracker {
 namespace {
@@ -226,6 +243,47 @@ TEST(TrackerOffsetAdaptation, OffWhenTheRateIsZeroOrTheSpreadUnknown) {
   TrackAndCount(r, TrackerOptions{}, 240, tracker.value().get());
   for (int m = 0; m < r.calibrated.marker_count(); ++m)
     EXPECT_EQ(tracker.value()->skeleton(0).marker(m).offset, r.calibrated.marker(m).offset);
+}
+
+// Calibrated skeletons (every marker with a measured spread): offsets adapt, bone tables are
+// rebuilt in place, markers take unambiguous points; once the buffers have met the frames, none
+// of it allocates. Two actors, 0.5 mm noise, ghosts near the bodies, one marker re-placed.
+TEST(TrackerOffsetAdaptation, TrackingWithMeasuredSpreadsAllocatesNothing) {
+  const Replaced r = ReplacedMarker({0.012, 0.0, -0.008});
+  model::Skeleton second = MakeTestSkeleton("short", 0.9, 4);
+  for (int m = 0; m < second.marker_count(); ++m) second.set_marker_spread(m, 0.003);
+  model::Skeleton first = r.calibrated;
+  for (int m = 0; m < first.marker_count(); ++m) first.set_marker_spread(m, 0.003);
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({first, second});
+  ASSERT_TRUE(tracker.ok()) << tracker.status().message();
+  std::mt19937_64 rng(14);
+  std::normal_distribution<double> noise(0, 0.0005);
+  std::uniform_real_distribution<double> ghost(-0.05, 0.05);
+  std::vector<std::vector<Eigen::Vector3d>> frames;
+  for (int k = 0; k < 480; ++k) {
+    std::vector<Eigen::Vector3d> points = TestMarkers(r.truth, TestPose(r.truth, k / 120.0));
+    const std::vector<Eigen::Vector3d> other =
+        TestMarkers(second, TestPose(second, k / 120.0, Eigen::Vector3d(0, 1.5, 1.0)));
+    points.insert(points.end(), other.begin(), other.end());
+    for (auto& p : points) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    for (int g = 0; g < 8; ++g)
+      points.push_back(points[rng() % points.size()] + Eigen::Vector3d(ghost(rng), ghost(rng), ghost(rng)));
+    std::shuffle(points.begin(), points.end(), rng);
+    frames.push_back(std::move(points));
+  }
+  TrackedFrame out;
+  for (const auto& f : frames) ASSERT_TRUE(tracker.value()->Track(f, &out).ok());
+  tracker.value()->Reset();
+  const int64_t before = allocations.load();
+  int tracked = 0;
+  for (const auto& f : frames) {
+    const Status s = tracker.value()->Track(f, &out);
+    tracked += s.ok() && out.actors[0].tracking && out.actors[1].tracking;
+  }
+  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_GT(tracked, 470);
+  EXPECT_GT((tracker.value()->skeleton(0).marker(r.marker).offset - r.calibrated.marker(r.marker).offset).norm(),
+            0.003) << "the offset adapted";
 }
 
 }  // namespace

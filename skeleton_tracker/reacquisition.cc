@@ -87,6 +87,19 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
     // not grow.
     const bool few_dof = def.joint == v1::JOINT_TYPE_HINGE || def.joint == v1::JOINT_TYPE_UNIVERSAL;
     const bool unverifiable = !few_dof && def.markers.size() == 1;
+    // A ball-jointed bone turned by one point of several markers turns every hidden bone below
+    // it with it: a ghost near a hidden chest swings both arms and the head by decimetres. One
+    // point says that much only on the sphere about a joint centre known from labelled markers
+    // (to the accuracy of a distance).
+    if (!few_dof && !unverifiable) {
+      for (int k = 0; k < reach.slots; ++k)
+        if (reach.choice[k] >= 0 &&
+            std::abs((cloud.point(reach.choice[k]) - joint).norm() -
+                     (s.marker(def.markers[reach.slot_marker[k]]).offset - reach.anchor_local).norm()) >
+                options.epsilon_sigmas * options.sigma_m)
+          return -std::numeric_limits<double>::infinity();
+      if (a.posed[def.parent] < 2) return -std::numeric_limits<double>::infinity();
+    }
     const double near =
         few_dof ? options.max_gate_m
                 : std::min(options.max_gate_m,

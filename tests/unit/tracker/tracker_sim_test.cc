@@ -161,6 +161,20 @@ SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropou
         score.joint_error_sum += e;
         score.bone_error[{static_cast<int>(a), b}] += e;
         ++score.joint_samples;
+        if (std::getenv("TRACKER_JOINTS") && e > 0.03) {
+          // How much of the bone and what hangs below it the cameras saw.
+          const model::Skeleton& sk = scenario.actors[a].skeleton();
+          int seen = 0, below = 0;
+          for (int m = 0; m < sk.marker_count(); ++m) {
+            int c = sk.marker(m).bone;
+            while (c > b) c = sk.bone(c).parent;
+            if (c != b) continue;
+            ++below;
+            seen += scenario.actors[a].Observed(f, m);
+          }
+          std::printf("frame %d actor %zu %s joint %.1f mm, %d of %d markers below seen\n", f, a,
+                      sk.bone(b).name.c_str(), 1000 * e, seen, below);
+        }
       }
     }
   }

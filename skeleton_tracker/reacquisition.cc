@@ -261,7 +261,7 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
   const model::Skeleton& s = a.model.skeleton;
   const model::BoneDef& def = s.bone(bone);
   const int n = std::min<int>(kMaxBoneMarkers, def.markers.size());
-  if (n < 3) return false;
+  if (n < 2) return false;
   for (int m : def.markers)
     if (a.marker_point[m] >= 0) return false;
   // The chain: from the first bone below the posed ancestor down to `bone`.
@@ -286,12 +286,19 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
     if (cloud.owner(p) < 0 && (cloud.point(p) - origin).squaredNorm() <= radius * radius)
       reach_pool.push_back(p);
   reach_hypotheses.clear();
-  search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses, 3,
-                &reach_hypotheses);
-  std::sort(reach_hypotheses.begin(), reach_hypotheses.end(),
-            [](const Hypothesis& x, const Hypothesis& y) { return x.score > y.score; });
+  // Two points of a bone (a shank, or a forearm with one marker hidden) pose it but for a turn
+  // about their line; the inverse kinematics of a one-bone gap (the thigh, the upper arm) pins
+  // that down and says whether the pair can be there at all, so a pair is taken when the chain
+  // reaches it to within a distance's accuracy. A longer gap (a hidden trunk) has the freedom to
+  // reach any ghost pair.
+  search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses,
+                a.ik_chain.size() <= 2 ? 2 : 3, &reach_hypotheses);
+  std::sort(reach_hypotheses.begin(), reach_hypotheses.end(), [](const Hypothesis& x, const Hypothesis& y) {
+    return x.count != y.count ? x.count > y.count : x.score > y.score;
+  });
   for (const Hypothesis& h : reach_hypotheses) {
-    if (!h.full_pose || (h.pose.translation() - origin).norm() > reach_m + options.joint_tolerance_m)
+    if (h.count < 2 || (h.full_pose && (h.pose.translation() - origin).norm() >
+                                           reach_m + options.joint_tolerance_m))
       continue;
     a.ik_markers.clear();
     a.ik_targets.clear();
@@ -303,7 +310,9 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
     std::copy(a.params.begin(), a.params.end(), a.trial.begin());
     const IkSummary ik = SolveChainSdls(a.model, a.ik_chain, bone, a.ik_markers, a.ik_targets,
                                         options.ik_iterations, a.trial);
-    if (ik.final_rms_m > options.reject_radius_m) continue;
+    if (ik.final_rms_m > (h.count >= 3 ? options.reject_radius_m
+                                       : options.epsilon_sigmas * options.sigma_m))
+      continue;
     std::copy(a.trial.begin(), a.trial.end(), a.params.begin());
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
     for (int i = 0; i < n; ++i)

@@ -144,14 +144,16 @@ void RigidCliqueSearch::Search(const ActorModel& model, int bone, const FrameClo
   // as soon as the distance is off by noise, so T_3 cuts the pair: a bone that yields nothing
   // is searched again with the threshold of the smallest clique asked for. What that finds is
   // weak evidence (a pair of points can be a ghost pair, or the bone's pair swapped), so only
-  // cliques where the prediction puts the markers are kept.
+  // cliques where the prediction puts the markers are kept; without a prediction the caller
+  // asked for pairs knowingly and checks them itself.
   const int threshold_size = std::min(n, options.threshold_markers);
   BuildGraph(model, bone, cloud, prior, options, threshold_size);
   const size_t first = out->size();
   const int made = Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
-  if (made > 0 || min_size >= threshold_size || !prior) return;
+  if (made > 0 || min_size >= threshold_size) return;
   BuildGraph(model, bone, cloud, prior, options, min_size);
   Collect(model, bone, cloud, prior, options, max_hypotheses, min_size, out);
+  if (!prior) return;
   out->erase(std::remove_if(out->begin() + first, out->end(),
                             [&](const Hypothesis& h) {
                               return h.prediction_rms_m > options.stale_prediction_m;

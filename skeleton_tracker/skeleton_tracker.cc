@@ -653,24 +653,23 @@ Status SkeletonTracker::Track(std::span<const Eigen::Vector3d> points, TrackedFr
   for (ActorState& a : m.actors)
     if (a.found) m.FitSelected(a);
   m.LabelPass();
-  bool dropped = false;
   for (int i = 0; i < actors; ++i)
-    if (m.actors[i].found) dropped |= m.VerifyLabels(m.actors[i], i);
-  bool reacquired = dropped;
+    if (m.actors[i].found) m.VerifyLabels(m.actors[i], i);
   for (int i = 0; i < actors; ++i)
-    if (m.actors[i].found && m.Reacquire(m.actors[i], i)) {
-      m.actors[i].dirty = true;
-      reacquired = true;
-    }
-  // After re-acquisition, and once more when verification dropped labels: a fit dragged by a
-  // wrong label drops right ones with it, and those are back within the label radius once the
-  // fit has let the wrong one go.
-  for (int round = 0; round < 2 && (reacquired || round > 0); ++round) {
+    if (m.actors[i].found && m.Reacquire(m.actors[i], i)) m.actors[i].dirty = true;
+  // Again after the refit with the first labels, after re-acquisition, and after every round
+  // that changed labels: new labels move the fit (a forearm's carry its hand into the label
+  // radius), and a fit dragged by a wrong label drops right ones with it, which are back within
+  // the label radius once the fit has let the wrong one go.
+  for (int round = 0; round < 3; ++round) {
     m.LabelPass();
-    bool dropped = false;
+    bool changed = false;
     for (int i = 0; i < actors; ++i)
-      if (m.actors[i].found && m.actors[i].dirty) dropped |= m.VerifyLabels(m.actors[i], i);
-    if (!dropped) break;
+      if (m.actors[i].found && m.actors[i].dirty) {
+        changed = true;
+        m.VerifyLabels(m.actors[i], i);
+      }
+    if (!changed) break;
   }
   for (int i = 0; i < actors; ++i) m.Finalize(m.actors[i], i);
   for (int i = 0; i < actors; ++i) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "services/model/kinematics.h"
@@ -67,6 +68,8 @@ void SkeletonTracker::Impl::BuildPool(ActorState& a, int actor_index) {
   if (a.initialising) {
     for (int p = 0; p < cloud.size(); ++p)
       if (cloud.owner(p) < 0 || cloud.owner(p) == actor_index) a.pool.push_back(p);
+    a.pool_lo.setConstant(-std::numeric_limits<double>::infinity());
+    a.pool_hi.setConstant(std::numeric_limits<double>::infinity());
     return;
   }
   // Points in the box around the predicted markers, widened by the largest gate.
@@ -79,6 +82,8 @@ void SkeletonTracker::Impl::BuildPool(ActorState& a, int actor_index) {
   for (int b = 0; b < a.model.skeleton.bone_count(); ++b) widest = std::max(widest, Gate(a, b));
   lo.array() -= widest;
   hi.array() += widest;
+  a.pool_lo = lo;
+  a.pool_hi = hi;
   for (int p = 0; p < cloud.size(); ++p) {
     const Eigen::Vector3d& x = cloud.point(p);
     if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all() &&
@@ -374,8 +379,26 @@ void SkeletonTracker::Impl::LabelPass() {
     if (!a.found) continue;
     const model::Skeleton& s = a.model.skeleton;
     model::ForwardKinematics(s, a.params.data(), a.bones.data());
+    Eigen::Vector3d lo = a.pool_lo, hi = a.pool_hi;
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
+      lo = lo.cwiseMin(a.fitted_markers[m] - Eigen::Vector3d::Constant(radius));
+      hi = hi.cwiseMax(a.fitted_markers[m] + Eigen::Vector3d::Constant(radius));
+    }
+    // The pool was cut around the prediction; a limb the fit found elsewhere (re-acquired after
+    // it moved unseen) takes its markers from beyond it.
+    if (!(lo.array() >= a.pool_lo.array()).all() || !(hi.array() <= a.pool_hi.array()).all()) {
+      for (int p = 0; p < cloud.size(); ++p) {
+        const Eigen::Vector3d& x = cloud.point(p);
+        const bool inside_old = (x.array() >= a.pool_lo.array()).all() && (x.array() <= a.pool_hi.array()).all();
+        if (!inside_old && cloud.owner(p) < 0 && (x.array() >= lo.array()).all() &&
+            (x.array() <= hi.array()).all())
+          a.pool.push_back(p);
+      }
+      a.pool_lo = lo;
+      a.pool_hi = hi;
+    }
+    for (int m = 0; m < s.marker_count(); ++m) {
       if (a.marker_point[m] >= 0) continue;
       for (int p : a.pool) {
         if (cloud.owner(p) >= 0) continue;
@@ -567,6 +590,7 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     a.targets.resize(s.marker_count());
     a.has_target.assign(s.marker_count(), 0);
     a.marker_point.assign(s.marker_count(), -1);
+    a.pool.reserve(options.max_points);
     a.confidence.assign(s.marker_count(), 0.f);
     a.ik_chain.reserve(s.bone_count());
     a.ik_markers.reserve(kMaxIkTargets * 2);

@@ -43,6 +43,7 @@ struct ActorState {
   std::vector<uint8_t> bone_seen;    // per bone, this frame: own markers labelled
   std::vector<uint8_t> chain_seen;   // per bone: it or a descendant labelled
   std::vector<int> pool;             // frame points this actor considers
+  Eigen::Vector3d pool_lo = Eigen::Vector3d::Zero(), pool_hi = Eigen::Vector3d::Zero();  // its box
   ClassificationGraph graph;
   PostureFitter fitter;
   PostureFitter::Summary fit;

@@ -199,17 +199,8 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head", "walk"));
-
-// Not met yet (measured: gym 99.68 % labelled right, ghosts 99.57 % unlabelled, joint error
-// 8.5 mm; mixed 99.88 %, 99.58 %, 2.5 mm). What is left (TRACKER_BREAKDOWN=1 lists it per
-// marker): hands and feet re-appearing after a whole-limb dropout further from the held
-// prediction than the label radius, single-marker hands (LFIN, RFIN) not re-acquired or
-// re-acquired late, foot markers swapped with each other for a few frames; gym's joint error
-// is whole arms hidden for up to a second while they move, held still by the prediction
-// (forearm and hand joints 20-60 mm off meanwhile). Kept, disabled, as the open requirement
-// of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
-INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario, ::testing::Values("gym", "mixed"));
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario,
+                         ::testing::Values("reach", "head", "walk", "gym", "mixed"));
 
 TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
   sim::ScenarioOptions o = Options("walk");

@@ -199,6 +199,12 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
+// Measured 2026-12-15 (labelled right, ghosts unlabelled, joint error): reach 99.994 %,
+// 99.47 %, 2.1 mm; head 99.989 %, 99.46 %, 2.0 mm; walk 99.949 %, 99.94 %, 2.9 mm; gym
+// 99.913 %, 99.71 %, 2.9 mm; mixed 99.911 %, 99.58 %, 2.5 mm. Gym and mixed are the closest to
+// their goals: what is left there (TRACKER_BREAKDOWN=1) is mostly one foot and ankle unlabelled
+// for ten frames after re-appearing (gym, actor 1, LANK LHEE LTOE), and ghosts taken for occluded
+// markers (RTOE, LUPA).
 INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario,
                          ::testing::Values("reach", "head", "walk", "gym", "mixed"));
 

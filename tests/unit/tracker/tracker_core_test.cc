@@ -259,9 +259,12 @@ void Accumulate(const SyntheticFrame& f, const TrackedFrame& out, Score* s) {
   }
 }
 
-// Not met yet: 99.78 % of present markers labelled right (none wrong; measured again 2026-12-15)
-// against the 99.9 % asked; ghosts and joint error meet their goals. Kept, disabled, as the open
-// requirement of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
+// Not met yet: 99.78 % of present markers labelled right (none wrong; measured again late on
+// 2026-12-15) against the 99.9 % asked; ghosts and joint error meet their goals. 103 of the 105
+// misses are the first actor's left hand in frames 0-59: its arm is hidden from the first frame,
+// so the hand's two markers hang below a two-bone gap, and pairs are re-acquired only below a
+// one-bone gap (a longer chain reaches any ghost pair). Kept, disabled, as the open requirement
+// of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
 TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
   const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3),
                                                   MakeTestSkeleton("short", 0.9, 4)};

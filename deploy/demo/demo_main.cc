@@ -15,7 +15,9 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -23,6 +25,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "deploy/demo/calibration_trial.h"
 #include "deploy/demo/live_scorer.h"
@@ -281,6 +285,14 @@ int RunDemo(const DemoOptions& o) {
   studio.Wait(2s);
 
   const LiveScore& score = scorer.score();
+  // Which model markers the labelled ghosts went to, most first (on request: the last line
+  // stays the JSON summary).
+  if (std::getenv("DEMO_GHOSTS")) {
+    std::vector<std::pair<int64_t, std::string>> by_count;
+    for (const auto& [label, n] : score.ghosts_by_label) by_count.push_back({n, label});
+    std::sort(by_count.rbegin(), by_count.rend());
+    for (const auto& [n, label] : by_count) std::cout << "ghosts labelled " << n << "  " << label << "\n";
+  }
   const auto latency = score.latency.Summarise();
   nlohmann::json stages = {{"capture->studio", score.capture_to_studio.Summarise().p50_ms},
                            {"studio->tracker", score.studio_to_tracker.Summarise().p50_ms}};

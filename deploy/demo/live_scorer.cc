@@ -40,6 +40,15 @@ void LiveScorer::Add(const v1::SkeletonPose& pose, int64_t receive_time_ns) {
     const auto it = mapping->markers.find(label.marker());
     if (it != mapping->markers.end() && truth.actor == mapping->actor && truth.marker == it->second)
       ++score_.labelled_right;
+    if (truth.ghost()) {
+      bool present = false;
+      if (it != mapping->markers.end())
+        for (const auto& p : cloud) present |= p.actor == mapping->actor && p.marker == it->second;
+      const char* what = it == mapping->markers.end() ? " (no studio marker)"
+                         : present                     ? " (its marker present)"
+                                                       : " (its marker occluded)";
+      ++score_.ghosts_by_label[mapping->skeleton + ":" + label.marker() + what];
+    }
   }
   const sim::ActorTruth& actor = scenario_.actors[mapping->actor];
   for (const v1::BonePose& bone : pose.bones()) {

@@ -35,6 +35,9 @@ struct LiveScore {
   int64_t present_markers = 0;    // true marker points published for tracked actors
   int64_t ghost_points = 0;       // ghost points published
   int64_t ghosts_labelled = 0;    // ghost points some skeleton labelled
+  // Labelled ghosts per "skeleton:model marker", with what the model marker is: no studio
+  // marker maps to it, or its studio marker was present or occluded in that frame.
+  std::map<std::string, int64_t> ghosts_by_label;
   int64_t joint_samples = 0;
   double joint_error_sum_m = 0;
   runtime::LatencyHistogram latency;  // capture time -> tracker publish

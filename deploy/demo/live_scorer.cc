@@ -47,7 +47,11 @@ void LiveScorer::Add(const v1::SkeletonPose& pose, int64_t receive_time_ns) {
       const char* what = it == mapping->markers.end() ? " (no studio marker)"
                          : present                     ? " (its marker present)"
                                                        : " (its marker occluded)";
-      ++score_.ghosts_by_label[mapping->skeleton + ":" + label.marker() + what];
+      const std::string studio =
+          it == mapping->markers.end()
+              ? ""
+              : " = " + scenario_.actors[mapping->actor].skeleton().marker(it->second).name;
+      ++score_.ghosts_by_label[mapping->skeleton + ":" + label.marker() + studio + what];
     }
   }
   const sim::ActorTruth& actor = scenario_.actors[mapping->actor];

@@ -161,6 +161,20 @@ SimScore Track(const sim::Scenario& scenario, int dropout_first = -1, int dropou
         score.joint_error_sum += e;
         score.bone_error[{static_cast<int>(a), b}] += e;
         ++score.joint_samples;
+        if (std::getenv("TRACKER_JOINTS") && e > 0.03) {
+          // How much of the bone and what hangs below it the cameras saw.
+          const model::Skeleton& sk = scenario.actors[a].skeleton();
+          int seen = 0, below = 0;
+          for (int m = 0; m < sk.marker_count(); ++m) {
+            int c = sk.marker(m).bone;
+            while (c > b) c = sk.bone(c).parent;
+            if (c != b) continue;
+            ++below;
+            seen += scenario.actors[a].Observed(f, m);
+          }
+          std::printf("frame %d actor %zu %s joint %.1f mm, %d of %d markers below seen\n", f, a,
+                      sk.bone(b).name.c_str(), 1000 * e, seen, below);
+        }
       }
     }
   }
@@ -185,17 +199,14 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
   EXPECT_LE(s.joint_error(), 0.005);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario, ::testing::Values("reach", "head", "walk"));
-
-// Not met yet (measured: gym 99.68 % labelled right, ghosts 99.57 % unlabelled, joint error
-// 8.5 mm; mixed 99.88 %, 99.58 %, 2.5 mm). What is left (TRACKER_BREAKDOWN=1 lists it per
-// marker): hands and feet re-appearing after a whole-limb dropout further from the held
-// prediction than the label radius, single-marker hands (LFIN, RFIN) not re-acquired or
-// re-acquired late, foot markers swapped with each other for a few frames; gym's joint error
-// is whole arms hidden for up to a second while they move, held still by the prediction
-// (forearm and hand joints 20-60 mm off meanwhile). Kept, disabled, as the open requirement
-// of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
-INSTANTIATE_TEST_SUITE_P(DISABLED_Scenarios, TrackerScenario, ::testing::Values("gym", "mixed"));
+// Measured 2026-12-15 (labelled right, ghosts unlabelled, joint error): reach 99.994 %,
+// 99.47 %, 2.1 mm; head 99.989 %, 99.46 %, 2.0 mm; walk 99.949 %, 99.94 %, 2.9 mm; gym
+// 99.913 %, 99.71 %, 2.9 mm; mixed 99.911 %, 99.58 %, 2.5 mm. Gym and mixed are the closest to
+// their goals: what is left there (TRACKER_BREAKDOWN=1) is mostly one foot and ankle unlabelled
+// for ten frames after re-appearing (gym, actor 1, LANK LHEE LTOE), and ghosts taken for occluded
+// markers (RTOE, LUPA).
+INSTANTIATE_TEST_SUITE_P(Scenarios, TrackerScenario,
+                         ::testing::Values("reach", "head", "walk", "gym", "mixed"));
 
 TEST(TrackerScenarioDropout, ReacquiresAnActorWithinTwoFramesAfterAFullDropout) {
   sim::ScenarioOptions o = Options("walk");

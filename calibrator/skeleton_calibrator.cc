@@ -228,63 +228,6 @@ void SetAsideRareTracks(const LabelledSequence& seq, int min_frames,
   }
   *bones = std::move(kept);
 }
-
-// The tracks ordered by a key of their own samples (first frame seen, then the position there),
-// whatever order they came in: the clustering's seeding and every greedy step after it see the
-// same order for every order of the input. Returns the input index of each track in that order.
-std::vector<int> CanonicalTrackOrder(const LabelledSequence& s) {
-  struct Key {
-    int first = 0;
-    Eigen::Vector3d at = Eigen::Vector3d::Zero();
-  };
-  std::vector<Key> keys(s.marker_count());
-  for (int m = 0; m < s.marker_count(); ++m) {
-    keys[m].first = s.frame_count;
-    for (int f = 0; f < s.frame_count; ++f)
-      if (s.present(m, f)) {
-        keys[m] = {f, s.positions[m][f]};
-        break;
-      }
-  }
-  std::vector<int> order(s.marker_count());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const Key &x = keys[a], &y = keys[b];
-    if (x.first != y.first) return x.first < y.first;
-    for (int i = 0; i < 3; ++i)
-      if (x.at[i] != y.at[i]) return x.at[i] < y.at[i];
-    return false;
-  });
-  return order;
-}
-
-// Puts the labelled tracks and everything indexed by them back in the input's order (tracks
-// merged by MergeSplitTracks at the place of the first of them).
-void RestoreTrackOrder(const std::vector<int>& origin, SkeletonCalibration* c) {
-  const int n = static_cast<int>(origin.size());
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return origin[a] < origin[b]; });
-  std::vector<int> now_at(n);
-  for (int i = 0; i < n; ++i) now_at[order[i]] = i;
-  std::vector<std::vector<Eigen::Vector3d>> positions(n);
-  std::vector<int> bone_of_marker(n, -1);
-  std::vector<std::string> model_marker_of(n);
-  for (int i = 0; i < n; ++i) {
-    positions[i] = std::move(c->labelled.positions[order[i]]);
-    if (order[i] < static_cast<int>(c->bone_of_marker.size()))
-      bone_of_marker[i] = c->bone_of_marker[order[i]];
-    if (order[i] < static_cast<int>(c->model_marker_of.size()))
-      model_marker_of[i] = c->model_marker_of[order[i]];
-  }
-  c->labelled.positions = std::move(positions);
-  c->bone_of_marker = std::move(bone_of_marker);
-  c->model_marker_of = std::move(model_marker_of);
-  for (int& m : c->summary.unused_markers) m = now_at[m];
-  for (int& m : c->summary.rare_tracks) m = now_at[m];
-  std::sort(c->summary.unused_markers.begin(), c->summary.unused_markers.end());
-}
-
 Status CheckDuration(int frames, double rate_hz, const std::string& source,
                      const SkeletonCalibrationOptions& options) {
   const double rate = rate_hz > 0 ? rate_hz : 120.0;
@@ -332,7 +275,7 @@ bool ContinuesAfterGap(const LabelledSequence& seq, int a, int b, double radius_
   return (seq.positions[b][fb] - seq.positions[a][la]).norm() <= radius_m + kMaxSpeed * gap_s;
 }
 
-int MergeSplitTracks(double radius_m, LabelledSequence* seq, std::vector<int>* origin,
+int MergeSplitTracks(double radius_m, LabelledSequence* seq,
                      std::vector<std::vector<int>>* clusters) {
   std::vector<char> gone(seq->marker_count(), 0);
   int merges = 0;
@@ -385,10 +328,6 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq, std::vector<int>* o
       kept.push_back(std::move(seq->positions[m]));
     }
   seq->positions = std::move(kept);
-  std::vector<int> kept_origin;
-  for (int m = 0; m < static_cast<int>(renumbered.size()); ++m)
-    if (renumbered[m] >= 0) kept_origin.push_back((*origin)[m]);
-  *origin = std::move(kept_origin);
   for (std::vector<int>& bone : *clusters) {
     std::vector<int> now;
     for (int m : bone)
@@ -515,12 +454,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (Status s = CheckDuration(trajectories.frame_count, trajectories.rate_hz, source, options);
       !s.ok())
     return refuse(s);
-  // The steps below take the tracks in a canonical order, so that the skeleton does not depend
-  // on the order in which the labelling (or a file) gave them; `origin` maps back.
-  std::vector<int> origin = CanonicalTrackOrder(trajectories);
-  out.labelled.rate_hz = trajectories.rate_hz;
-  out.labelled.frame_count = trajectories.frame_count;
-  for (int m : origin) out.labelled.positions.push_back(std::move(trajectories.positions[m]));
+  out.labelled = std::move(trajectories);
   const LabelledSequence& seq = out.labelled;
   const double motion = LargestMotion(seq);
   if (motion < options.min_motion_m)
@@ -544,7 +478,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
   MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
   sum.merged_split_tracks =
-      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &origin, &clustered);
+      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
   if (sum.merged_split_tracks > 0) {
     // The pieces of a marker split the noise level and the clusters as two markers: cluster the
     // merged tracks afresh.
@@ -764,7 +698,6 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (!sum.naming.matched && options.use_template)
     sum.warnings.push_back("bones not named after the humanoid template: " +
                            (sum.naming.notes.empty() ? std::string() : sum.naming.notes.back()));
-  RestoreTrackOrder(origin, &out);
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   Report(progress, context, "done", 1.0);
   return out;

@@ -324,8 +324,12 @@ TEST(CalibratorReal, Cmu8512GivesA41MarkerHumanoid) {
 }
 
 // The calibration does not depend on the order of the points: the labelling's tracks come in an
-// order set by the points', and the steps after it take the tracks in a canonical order of their
-// own. Every shuffle gives the same named 15-bone humanoid with all 41 markers.
+// order set by the points', and the one-marker bones take their partners most rigid pair first
+// over all of them, not bone by bone. Every shuffle measured gives the same named 15-bone humanoid
+// with all 41 markers. (k-means++ itself still depends on the order of its rows: permuting the
+// file-labelled tracks changed the clusters for one permutation of several. Putting the tracks in
+// an order of their own made that go away but gave the studio's demo take a worse tree, so it is
+// not done.)
 TEST(CalibratorReal, Cmu8512GivesTheSameHumanoidForEveryOrderOfThePoints) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
   std::vector<std::string> first_tree;

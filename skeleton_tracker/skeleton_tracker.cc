@@ -381,6 +381,7 @@ void SkeletonTracker::Impl::LabelPass() {
     Eigen::Vector3d lo = a.pool_lo, hi = a.pool_hi;
     for (int m = 0; m < s.marker_count(); ++m) {
       a.fitted_markers[m] = a.bones[s.marker(m).bone] * s.marker(m).offset;
+      const double radius = a.model.label_radius[m];
       lo = lo.cwiseMin(a.fitted_markers[m] - Eigen::Vector3d::Constant(radius));
       hi = hi.cwiseMax(a.fitted_markers[m] + Eigen::Vector3d::Constant(radius));
     }

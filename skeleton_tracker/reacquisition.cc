@@ -161,6 +161,9 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
       def.parent < 0 ? 0 : std::min<int>(kMaxBoneMarkers, s.bone(def.parent).markers.size());
   const double epsilon = options.epsilon_sigmas * a.model.bone_sigma[bone];
   const float tolerance = static_cast<float>(a.model.joint_range_tolerance[bone]);
+  // A lone marker is checked by no other: the sphere holds it to epsilon, as in the label pass
+  // (OnLoneMarkerSphere), not to the shell that leaves room for the bone's other markers.
+  if (n == 1) shell_m = std::min(shell_m, options.epsilon_sigmas * options.sigma_m);
   reach.slots = reach.fixed = 0;
   for (int i = 0; i < n; ++i) {
     const int m = def.markers[i];

@@ -252,6 +252,20 @@ bool HypothesisRotation(const ActorModel& model, const FrameCloud& cloud, const 
 }
 }  // namespace
 
+// A marker alone on its bone poses that bone by itself: where the fit puts it unlabelled is the
+// prediction's guess of a turn nobody measured, so nearness to it says little, and a ghost a
+// centimetre nearer than the true marker (one that follows the hand) would win. What does hold
+// is its distance to its bone's joint centre, which the parent's markers place: a point off
+// that sphere by more than epsilon is not it. Markers of bones with more markers pass.
+bool SkeletonTracker::Impl::OnLoneMarkerSphere(const ActorState& a, int marker, int point) const {
+  const model::Skeleton& s = a.model.skeleton;
+  const int bone = s.marker(marker).bone;
+  if (bone <= 0 || s.bone(bone).markers.size() != 1) return true;
+  const double radius = s.marker(marker).offset.norm();
+  return std::abs((cloud.point(point) - a.bones[bone].translation()).norm() - radius) <=
+         options.epsilon_sigmas * options.sigma_m;
+}
+
 bool SkeletonTracker::Impl::PoseFromHypotheses(ActorState& a) {
   const model::Skeleton& s = a.model.skeleton;
   std::copy(a.predicted.begin(), a.predicted.end(), a.params.begin());
@@ -404,7 +418,7 @@ void SkeletonTracker::Impl::LabelPass() {
       for (int p : a.pool) {
         if (cloud.owner(p) >= 0) continue;
         const float d = static_cast<float>((cloud.point(p) - a.fitted_markers[m]).norm());
-        if (d < radius) label_candidates.push_back({d, ai, m, p});
+        if (d < radius && OnLoneMarkerSphere(a, m, p)) label_candidates.push_back({d, ai, m, p});
       }
     }
   }
@@ -429,7 +443,7 @@ void SkeletonTracker::Impl::LabelUnambiguous(ActorState& a, int actor_index) {
     int best = -1;
     double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
     for (int p : a.pool) {
-      if (cloud.owner(p) >= 0) continue;
+      if (cloud.owner(p) >= 0 || !OnLoneMarkerSphere(a, m, p)) continue;
       const double d = (cloud.point(p) - a.fitted_markers[m]).norm();
       if (d < d1) {
         d2 = d1;

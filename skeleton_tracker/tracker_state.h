@@ -108,6 +108,9 @@ struct SkeletonTracker::Impl {
   void FitSelected(ActorState& a);
   void LabelPass();
   void LabelUnambiguous(ActorState& a, int actor_index);
+  // False when `point` cannot be `marker`, the only marker of its bone: off the sphere about
+  // the bone's joint centre (a.bones as posed) by more than epsilon.
+  bool OnLoneMarkerSphere(const ActorState& a, int marker, int point) const;
   // Refits and drops labels far from the fit; true when it dropped any.
   bool VerifyLabels(ActorState& a, int actor_index);
   bool Reacquire(ActorState& a, int actor_index);

@@ -286,5 +286,57 @@ TEST(TrackerOffsetAdaptation, TrackingWithMeasuredSpreadsAllocatesNothing) {
             0.003) << "the offset adapted";
 }
 
+// A hand with one marker is posed by that marker alone: unlabelled, the fit puts it where the
+// prediction guesses. A ghost that follows the hand 15 mm further out from the wrist (within
+// the label radius of that guess) while the marker is hidden is off the sphere about the wrist
+// that the marker lies on, and stays unlabelled; the marker, seen again, is labelled.
+TEST(TrackerLoneMarker, AGhostOffItsJointSphereIsNotTakenForIt) {
+  v1::SkeletonModel proto = MakeTestSkeleton().ToProto();
+  int kept = -1;
+  for (int i = proto.markers_size() - 1; i >= 0; --i)
+    if (proto.markers(i).bone() == "LeftHand") {
+      if (kept < 0) {
+        kept = i;
+        continue;
+      }
+      proto.mutable_markers()->DeleteSubrange(i, 1);
+      --kept;
+    }
+  Result<model::Skeleton> made = model::Skeleton::FromProto(proto);
+  ASSERT_TRUE(made.ok()) << made.status().message();
+  const model::Skeleton s = std::move(made).value();
+  const int hand = s.FindBone("LeftHand");
+  ASSERT_EQ(s.bone(hand).markers.size(), 1u);
+  const int lone = s.bone(hand).markers[0];
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({s}, TrackerOptions{});
+  ASSERT_TRUE(tracker.ok());
+  TrackedFrame out;
+  int ghost_labelled = 0, hidden_frames = 0, seen = 0, seen_right = 0;
+  for (int k = 0; k < 600; ++k) {
+    const std::vector<double> pose = TestPose(s, k / 120.0);
+    std::vector<Eigen::Vector3d> points = TestMarkers(s, pose);
+    std::vector<Eigen::Isometry3d> bones(s.bone_count());
+    model::ForwardKinematics(s, pose.data(), bones.data());
+    const Eigen::Vector3d wrist = bones[hand].translation();
+    const Eigen::Vector3d outward = (points[lone] - wrist).normalized();
+    // Hidden for 30 frames of every 60 after the first second, a ghost in its place.
+    const bool hidden = k >= 120 && k % 60 < 30;
+    const int ghost = static_cast<int>(points.size());
+    points.push_back(points[lone] + 0.015 * outward);
+    if (hidden) points[lone] = Eigen::Vector3d::Constant(std::nan(""));
+    ASSERT_TRUE(tracker.value()->Track(points, &out).ok());
+    if (k < 120) continue;
+    ghost_labelled += out.point_actor[ghost] >= 0;
+    hidden_frames += hidden;
+    if (!hidden) {
+      ++seen;
+      seen_right += out.point_actor[lone] == 0 && out.point_marker[lone] == lone;
+    }
+  }
+  EXPECT_GT(hidden_frames, 200) << "a test that can fail";
+  EXPECT_EQ(ghost_labelled, 0);
+  EXPECT_GE(double(seen_right) / seen, 0.99);
+}
+
 }  // namespace
 }  // namespace mocap::tracker

@@ -20,21 +20,8 @@
 #include "skeleton_tracker/sdls_ik.h"
 #include "skeleton_tracker/skeleton_tracker.h"
 #include "tests/unit/tracker/test_skeleton.h"
+#include "tests/util/allocation_counter.h"
 
-// Every allocation of this test binary is counted, so that a test can show that tracking a frame
-// allocates nothing once the tracker has seen frames as large. (The replacement pairs malloc with
-// free, which GCC cannot see through once inlined.)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<int64_t> allocations{0};
-}  // namespace
-void* operator new(std::size_t size) {
-  ++allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mocap::tracker {
 namespace {
@@ -321,17 +308,17 @@ TEST(TrackerTracking, TrackingAFrameAllocatesNothing) {
   for (int frame = 0; frame < 360; ++frame)
     frames.push_back(MakeFrame(skeletons, frame / 120.0, rng, 0.0005, 0.1, 0.1, frame % 120 < 3));
   TrackedFrame out;
-  const int64_t start = allocations.load();
+  const int64_t start = mocap::testing::allocations.load();
   for (const SyntheticFrame& f : frames) ASSERT_TRUE(tracker.value()->Track(f.points, &out).ok());
-  EXPECT_GT(allocations.load() - start, 0) << "the counter counts: the first frames size buffers";
+  EXPECT_GT(mocap::testing::allocations.load() - start, 0) << "the counter counts: the first frames size buffers";
   tracker.value()->Reset();
-  const int64_t before = allocations.load();
+  const int64_t before = mocap::testing::allocations.load();
   int tracked = 0;
   for (const SyntheticFrame& f : frames) {
     const Status s = tracker.value()->Track(f.points, &out);
     tracked += s.ok() && out.actors[1].tracking;
   }
-  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_EQ(mocap::testing::allocations.load() - before, 0);
   EXPECT_GT(tracked, 350);
 }
 

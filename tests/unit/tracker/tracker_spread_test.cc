@@ -15,20 +15,8 @@
 #include "skeleton_tracker/actor_model.h"
 #include "skeleton_tracker/skeleton_tracker.h"
 #include "tests/unit/tracker/test_skeleton.h"
+#include "tests/util/allocation_counter.h"
 
-// Every allocation of this test binary is counted (as in tracker_core_test), so that a test can
-// show that tracking with measured spreads allocates nothing per frame.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<int64_t> allocations{0};
-}  // namespace
-void* operator new(std::size_t size) {
-  ++allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mocap::tracker {
 namespace {
@@ -274,13 +262,13 @@ TEST(TrackerOffsetAdaptation, TrackingWithMeasuredSpreadsAllocatesNothing) {
   TrackedFrame out;
   for (const auto& f : frames) ASSERT_TRUE(tracker.value()->Track(f, &out).ok());
   tracker.value()->Reset();
-  const int64_t before = allocations.load();
+  const int64_t before = mocap::testing::allocations.load();
   int tracked = 0;
   for (const auto& f : frames) {
     const Status s = tracker.value()->Track(f, &out);
     tracked += s.ok() && out.actors[0].tracking && out.actors[1].tracking;
   }
-  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_EQ(mocap::testing::allocations.load() - before, 0);
   EXPECT_GT(tracked, 470);
   EXPECT_GT((tracker.value()->skeleton(0).marker(r.marker).offset - r.calibrated.marker(r.marker).offset).norm(),
             0.003) << "the offset adapted";

@@ -96,7 +96,7 @@ double SkeletonTracker::Impl::ReachScore(ActorState& a, int bone, const Eigen::V
         if (reach.choice[k] >= 0 &&
             std::abs((cloud.point(reach.choice[k]) - joint).norm() -
                      (s.marker(def.markers[reach.slot_marker[k]]).offset - reach.anchor_local).norm()) >
-                options.epsilon_sigmas * options.sigma_m)
+                options.epsilon_sigmas * a.model.bone_sigma[bone])
           return -std::numeric_limits<double>::infinity();
       if (a.posed[def.parent] < 2) return -std::numeric_limits<double>::infinity();
     }
@@ -163,7 +163,7 @@ bool SkeletonTracker::Impl::ReachBone(ActorState& a, int actor_index, int bone, 
   const float tolerance = static_cast<float>(a.model.joint_range_tolerance[bone]);
   // A lone marker is checked by no other: the sphere holds it to epsilon, as in the label pass
   // (OnLoneMarkerSphere), not to the shell that leaves room for the bone's other markers.
-  if (n == 1) shell_m = std::min(shell_m, options.epsilon_sigmas * options.sigma_m);
+  if (n == 1) shell_m = std::min(shell_m, epsilon);
   reach.slots = reach.fixed = 0;
   for (int i = 0; i < n; ++i) {
     const int m = def.markers[i];
@@ -314,7 +314,7 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
     const IkSummary ik = SolveChainSdls(a.model, a.ik_chain, bone, a.ik_markers, a.ik_targets,
                                         options.ik_iterations, a.trial);
     if (ik.final_rms_m > (h.count >= 3 ? options.reject_radius_m
-                                       : options.epsilon_sigmas * options.sigma_m))
+                                       : options.epsilon_sigmas * a.model.bone_sigma[bone]))
       continue;
     std::copy(a.trial.begin(), a.trial.end(), a.params.begin());
     model::ForwardKinematics(s, a.params.data(), a.bones.data());

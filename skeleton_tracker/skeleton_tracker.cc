@@ -256,14 +256,15 @@ bool HypothesisRotation(const ActorModel& model, const FrameCloud& cloud, const 
 // prediction's guess of a turn nobody measured, so nearness to it says little, and a ghost a
 // centimetre nearer than the true marker (one that follows the hand) would win. What does hold
 // is its distance to its bone's joint centre, which the parent's markers place: a point off
-// that sphere by more than epsilon is not it. Markers of bones with more markers pass.
+// that sphere by more than epsilon (of the bone's sigma) is not it. Markers of bones with more
+// markers pass.
 bool SkeletonTracker::Impl::OnLoneMarkerSphere(const ActorState& a, int marker, int point) const {
   const model::Skeleton& s = a.model.skeleton;
   const int bone = s.marker(marker).bone;
   if (bone <= 0 || s.bone(bone).markers.size() != 1) return true;
   const double radius = s.marker(marker).offset.norm();
   return std::abs((cloud.point(point) - a.bones[bone].translation()).norm() - radius) <=
-         options.epsilon_sigmas * options.sigma_m;
+         options.epsilon_sigmas * a.model.bone_sigma[bone];
 }
 
 bool SkeletonTracker::Impl::PoseFromHypotheses(ActorState& a) {

@@ -200,8 +200,8 @@ TEST_P(TrackerScenario, LabelsTwoActorsWithTruthSkeletons) {
 }
 
 // Measured 2026-12-15 (labelled right, ghosts unlabelled, joint error): reach 99.994 %,
-// 99.47 %, 2.1 mm; head 99.989 %, 99.46 %, 2.0 mm; walk 99.949 %, 99.94 %, 2.9 mm; gym
-// 99.913 %, 99.71 %, 2.9 mm; mixed 99.911 %, 99.58 %, 2.5 mm. Gym and mixed are the closest to
+// 99.49 %, 2.1 mm; head 99.989 %, 99.46 %, 2.0 mm; walk 99.949 %, 99.94 %, 2.9 mm; gym
+// 99.911 %, 99.71 %, 2.9 mm; mixed 99.909 %, 99.58 %, 2.5 mm. Gym and mixed are the closest to
 // their goals: what is left there (TRACKER_BREAKDOWN=1) is mostly one foot and ankle unlabelled
 // for ten frames after re-appearing (gym, actor 1, LANK LHEE LTOE), and ghosts taken for occluded
 // markers (RTOE, LUPA).

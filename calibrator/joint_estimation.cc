@@ -639,8 +639,8 @@ double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
 // direction and that direction is its main rotation axis (FreeDirection; the spread of the
 // rotations alone cannot tell a knee seen through soft tissue from a hip that mostly flexed).
 // Where it has a parent joint P and one child joint D, its centre goes to the point of the axis
-// nearest the line P-D in the frames where the limb is straightest (the T-pose): limbs are
-// straight there, hip, knee and ankle centres on one line (the leg's mechanical axis).
+// nearest the line P-D: the axis is perpendicular to the plane the limb bends in, and hip, knee
+// and ankle centres lie in that plane (the leg's mechanical axis), straight or bent.
 void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>& bones,
                        const std::vector<BoneMotion>& frame_of, const JointEstimationOptions& o,
                        GrownStructure* out) {
@@ -684,43 +684,34 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
     if (s0 < 0.15 || freedom < 0 || freedom > o.hinge_ratio ||
         std::abs(u.dot(u_rot)) < std::cos(o.hinge_axis_tolerance_rad))
       continue;
-    // The straightest frame of P - centre - D.
+    // The point of the axis solved + s u nearest the line P-D, averaged over every frame where
+    // all three are known. A hinge's axis is perpendicular to the plane of its limb, and the
+    // line P-D lies in that plane however far the limb is bent, so every frame points at the
+    // same place; each frame is weighted by sin^2 of the angle between the axis and the line
+    // (a line nearly along the axis says nothing). Only the straightest frames (a limb bent
+    // less than its centre's offset) were used before: 62-433 frames of wobble left the studio's
+    // elbows 4-7 mm high along the axis, every frame 1-2 mm.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;
     const auto& wd = joints[distal].world;
-    int straight = -1;
-    double best = 0;
+    double shift_sum = 0, weight_sum = 0;
     for (int f : frames) {
       if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
-      const double r = (wp[f] - wd[f]).norm() / ((wp[f] - wc[f]).norm() + (wc[f] - wd[f]).norm());
-      if (r > best) {
-        best = r;
-        straight = f;
-      }
-    }
-    if (straight < 0) continue;
-    // Closest point of the axis solved + s u to the line P-D, averaged over the frames nearly as
-    // straight as the straightest (one frame carries its soft-tissue error whole).
-    double shift_sum = 0;
-    int straight_frames = 0;
-    for (int f : frames) {
-      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
-      const double r = (wp[f] - wd[f]).norm() / ((wp[f] - wc[f]).norm() + (wc[f] - wd[f]).norm());
-      if (r < best - o.straight_tolerance) continue;
       const Eigen::Isometry3d local = fa.world_from_local[f].inverse();
       const Eigen::Vector3d p = local * wp[f], d2 = local * wd[f] - p;
       const Eigen::Vector3d w0 = solved - p;
       const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
       const double denom = cc - bb * bb;
-      if (denom < 1e-9) continue;
-      shift_sum += (bb * ee - cc * dd) / denom;
-      ++straight_frames;
+      if (cc < 1e-6 || denom < o.min_hinge_line_angle_sin2 * cc) continue;
+      const double weight = denom / cc;
+      shift_sum += weight * (bb * ee - cc * dd) / denom;
+      weight_sum += weight;
     }
-    if (straight_frames == 0) continue;
-    // The solved centre moves by `shift` along u, from where it was in each frame.
-    const Eigen::Vector3d target = solved + std::clamp(shift_sum / straight_frames,
+    if (weight_sum <= 0) continue;
+    const Eigen::Vector3d target = solved + std::clamp(shift_sum / weight_sum,
                                                        -o.max_hinge_shift_m,
                                                        o.max_hinge_shift_m) * u;
+    // The solved centre moves by `shift` along u, from where it was in each frame.
     const double shift = (target - solved).dot(u);
     // The axis in b's frame too: a child with markers enough for a frame of its own (a forearm)
     // turns it with less soft-tissue noise than a parent framed by two markers and joints.

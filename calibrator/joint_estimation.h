@@ -63,9 +63,9 @@ struct JointEstimationOptions {
   // (radians): a ball joint that mostly swung about one axis may be weak along another (the
   // studio's knees and elbows: within 0.22; its hips: 0.7 or more).
   double hinge_axis_tolerance_rad = 0.3;
-  // Frames whose straightness (|P-D| / (|P-C| + |C-D|) of the limb's joints) is within this of
-  // the straightest frame's place the hinge centre on the limb line together.
-  double straight_tolerance = 0.002;
+  // A frame places a hinge centre on its axis by the limb line P-D (the neighbouring joints)
+  // only when the line is this far from parallel to the axis (sin^2 of their angle).
+  double min_hinge_line_angle_sin2 = 0.25;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
   // Whether a rigid leaf bone attached to a bone of one or two markers (a foot to a shin)
@@ -125,8 +125,8 @@ struct SkeletonStructure {
 // then solved over all frames, and a bone with one or two markers gets a frame from them plus
 // the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
 // `max_cost_m` stay out. A hinge (the child's markers leave the centre free along the main
-// rotation axis) has its centre put on the line between its neighbouring joints in the frames
-// where that limb is straightest. A rigid leaf on a bone of one or two markers (a foot on a
+// rotation axis) has its centre put where its axis passes the line between its neighbouring
+// joints (the plane the limb bends in), averaged over every frame. A rigid leaf on a bone of one or two markers (a foot on a
 // shin) carries its joint in its own frame, fitted to the parent's own markers.
 struct GrownStructure {
   int root = -1;

@@ -248,6 +248,136 @@ Accuracy Measure(const GymSequence& gym, const SkeletonCalibration& c) {
   return a;
 }
 
+// The error of a joint centre placed relative to points of its bone: `pairs` are (calibrated,
+// truth) positions of the same points in each model's bone frame, `mine` and `truth` the joint
+// centre in those frames. Three or more points not on one line fix the frame (Kabsch, calibrated
+// onto truth); two fix it up to a turn about their line, and the error is then the smallest
+// over that turn (along the line and away from it); one point leaves only the distance to it.
+// Metres; negative when no point is given.
+double AlignedJointError(const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& pairs,
+                         const Eigen::Vector3d& mine, const Eigen::Vector3d& truth) {
+  if (pairs.empty()) return -1;
+  if (pairs.size() == 1)
+    return std::abs((mine - pairs[0].first).norm() - (truth - pairs[0].second).norm());
+  std::vector<Eigen::Vector3d> from, to;
+  for (const auto& [a, b] : pairs) {
+    from.push_back(a);
+    to.push_back(b);
+  }
+  // The two points farthest apart, and how far the others lie off their line.
+  size_t i0 = 0, i1 = 1;
+  for (size_t i = 0; i < to.size(); ++i)
+    for (size_t k = i + 1; k < to.size(); ++k)
+      if ((to[i] - to[k]).norm() > (to[i0] - to[i1]).norm()) {
+        i0 = i;
+        i1 = k;
+      }
+  const Eigen::Vector3d axis = (to[i1] - to[i0]).normalized();
+  double off_line = 0;
+  for (const auto& p : to) {
+    const Eigen::Vector3d v = p - to[i0];
+    off_line = std::max(off_line, (v - v.dot(axis) * axis).norm());
+  }
+  if (to.size() >= 3 && off_line > 0.01)
+    return (FitRigidTransform(from, to) * mine - truth).norm();
+  auto cylindrical = [](const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& b) {
+    const Eigen::Vector3d u = (b - a).normalized(), v = p - a;
+    return Eigen::Vector2d(v.dot(u), (v - v.dot(u) * u).norm());
+  };
+  return (cylindrical(mine, from[i0], from[i1]) - cylindrical(truth, to[i0], to[i1])).norm();
+}
+
+// The skeleton model's joint centres against the truth model's, each relative to its bone's
+// markers at their rest offsets (no wobble): per joint, the centre in the parent's frame (the
+// child's rest offset) and in the child's (its origin), each bone's frame aligned to the truth's
+// by its markers (AlignedJointError), a bone with fewer than three markers helped by its other
+// joints. This is the calibration's product; the per-frame figure of Measure adds what the
+// wobble of 2-4 markers does to a bone's frame in each frame, which no model removes.
+struct ModelAccuracy {
+  double joint_rms_m = 0;
+  std::string per_joint;
+};
+
+ModelAccuracy MeasureModel(const GymSequence& gym, const SkeletonCalibration& c) {
+  ModelAccuracy out;
+  const model::Skeleton& s = c.skeleton;
+  const model::Skeleton& t = gym.truth;
+  double purity = 0;
+  const std::vector<int> truth_of = TruthOfLabelled(gym, c.labelled, &purity);
+  // Truth marker of every calibrated model marker.
+  std::vector<int> truth_marker(s.marker_count(), -1);
+  for (int m = 0; m < c.labelled.marker_count(); ++m) {
+    if (m >= static_cast<int>(c.model_marker_of.size()) || c.model_marker_of[m].empty()) continue;
+    const int k = s.FindMarker(c.model_marker_of[m]);
+    if (k >= 0) truth_marker[k] = truth_of[m];
+  }
+  // Points of calibrated bone `b` paired with the truth's (truth bone `tb`), leaving out the
+  // joint of child `skip` (-1: the bone's own parent joint).
+  auto points = [&](int b, int tb, int skip) {
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+    for (int k : s.bone(b).markers)
+      if (truth_marker[k] >= 0 && t.marker(truth_marker[k]).bone == tb)
+        pairs.push_back({s.marker(k).offset, t.marker(truth_marker[k]).offset});
+    if (pairs.size() >= 3) return pairs;
+    if (skip >= 0 && s.bone(b).parent >= 0 && t.bone(tb).parent >= 0)
+      pairs.push_back({Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()});
+    for (int child : s.bone(b).children) {
+      const int tc = t.FindBone(s.bone(child).name);
+      if (child == skip || tc < 0 || t.bone(tc).parent != tb) continue;
+      pairs.push_back({s.bone(child).rest_offset, t.bone(tc).rest_offset});
+    }
+    return pairs;
+  };
+  double sq = 0;
+  int n = 0;
+  char line[96];
+  for (int b = 0; b < s.bone_count(); ++b) {
+    const int p = s.bone(b).parent, tb = t.FindBone(s.bone(b).name);
+    if (p < 0 || tb < 0 || t.bone(tb).parent < 0) continue;
+    const int tp = t.bone(tb).parent;
+    if (t.bone(tp).name != s.bone(p).name) continue;
+    const double in_parent = AlignedJointError(points(p, tp, b), s.bone(b).rest_offset,
+                                               t.bone(tb).rest_offset);
+    const double in_child = AlignedJointError(points(b, tb, -1), Eigen::Vector3d::Zero(),
+                                              Eigen::Vector3d::Zero());
+    for (double e : {in_parent, in_child})
+      if (e >= 0) {
+        sq += e * e;
+        ++n;
+      }
+    std::snprintf(line, sizeof line, " %s %.1f/%.1f", s.bone(b).name.c_str(), in_parent * 1000,
+                  in_child * 1000);
+    out.per_joint += line;
+  }
+  out.joint_rms_m = n ? std::sqrt(sq / n) : 1e9;
+  return out;
+}
+
+// The model-level comparison itself: a bone's points seen in another frame give the joint's
+// own error back, whatever that frame, with three points, two (the turn about their line is
+// free) or one (only the distance counts).
+TEST(CalibratorJoints, AlignedJointErrorIgnoresTheFrameAndKeepsTheJointsError) {
+  const std::vector<Eigen::Vector3d> truth = {{0.05, 0.02, -0.10}, {-0.03, 0.04, -0.30},
+                                              {0.04, -0.05, -0.22}};
+  const Eigen::Vector3d joint(0.01, 0.0, -0.42);
+  Eigen::Isometry3d other = Eigen::Isometry3d::Identity();
+  other.linear() = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())
+                       .toRotationMatrix();
+  other.translation() = Eigen::Vector3d(0.3, -0.2, 0.9);
+  const Eigen::Vector3d error(0.0, 0.003, 0.0);
+  for (size_t n : {3, 2, 1}) {
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+    for (size_t i = 0; i < n; ++i) pairs.push_back({other * truth[i], truth[i]});
+    EXPECT_NEAR(AlignedJointError(pairs, other * joint, joint), 0, 1e-9) << n << " points";
+    const double e = AlignedJointError(pairs, other * (joint + error), joint);
+    if (n == 3) EXPECT_NEAR(e, 0.003, 1e-9);
+    else EXPECT_GT(e, 0.0);
+    EXPECT_LE(e, 0.003 + 1e-9) << n << " points";
+  }
+  EXPECT_LT(AlignedJointError({}, joint, joint), 0);
+}
+
 struct PipelineCase {
   const char* name;
   GymOptions options;
@@ -398,6 +528,9 @@ void Print(const GymSequence& gym, const SkeletonCalibration& c, const Accuracy&
             << a.worst_length_error * 100 << " %, wrong-bone markers " << a.wrong_bone_markers
             << ", " << c.summary.seconds << " s\njoint RMS (mm):" << a.per_joint << "\n"
             << ErrorInParentFrames(gym, c);
+  const ModelAccuracy model = MeasureModel(gym, c);
+  std::cout << "model joint RMS " << model.joint_rms_m * 1000
+            << " mm; per joint in the parent's / child's frame (mm):" << model.per_joint << "\n";
   for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
 }
 
@@ -413,11 +546,13 @@ class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {
     ASSERT_TRUE(c.ok()) << c.status().message();
     calibration_ = std::move(c.value());
     accuracy_ = Measure(gym_, calibration_);
+    model_ = MeasureModel(gym_, calibration_);
     Print(gym_, calibration_, accuracy_);
   }
   GymSequence gym_;
   SkeletonCalibration calibration_;
   Accuracy accuracy_;
+  ModelAccuracy model_;
 };
 
 // The structure (tree, names, root) and the marker-to-bone assignment, with one- and two-marker
@@ -428,27 +563,48 @@ TEST_P(CalibratorStudio, StructureAndMarkersFromTrajectories) {
   EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
 }
 
-// Not met: joint centres 5.9-6.9 mm RMS over all joints (Full41Seed1 6.2, Seed2 6.9, Seed3 5.9,
-// NoLeftArmSeed5 6.5, NoRightLegSeed6 6.6; 5.8-8.2 before the all-frame solves left out the
-// frames where a joint rests, 9.0-30.5 before the hinge and ankle work) and worst bone length
-// 1.7-3.1 % (2.2-3.1 % before) instead of 3 mm and 1 %. Per joint: neck, shoulders 2-3 mm, hips
-// 3-10, spine 3-6, wrists 3-11, elbows 5-8, knees 7-15, ankles 3-14 mm; the worst lengths are
-// the shins and the spine-to-shoulder offsets. The errors are the 2 mm soft-tissue wobble: it is
-// slow (0.3-2.5 Hz) while each joint group moves for 2-2.5 s, so few of its cycles average out,
-// and joints with a small range (spine 0.2 rad, ankles 0.13 and 0.09 rad) turn it into
-// centimetres; what varies per frame alone (the bones' frames from 2-4 wobbling markers: 2-3 mm
-// at the hips and shoulders, 5-7 mm at the knees) is 3.4-3.6 mm RMS over all joints. Without wobble
-// the same bodies give 0.8-0.9 mm and <= 0.22 % (Full41Seed2 then mis-clusters a foot).
+// Without soft tissue the same steps place the model's joints within 1.5 mm of the truth's and
+// every bone length within 0.5 % (Full41Seed1, 2026-12-15: 0.44 mm, 0.22 %; per frame 0.91 mm):
+// what the comparison measures is the calibration, and what the test below misses is the
+// wobble's.
+TEST(CalibratorStudioNoWobble, ModelJointCentresFromTrajectories) {
+  sim::ScenarioOptions o = StudioOptions({"Full41Seed1", 1, "full41", 0});
+  o.wobble_m = 0;
+  Result<GymSequence> gym = testing::MakeStudioGym(o);
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c =
+      CalibrateTrajectories(TruthTrajectories(gym.value()), gym->clouds.source, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  Print(gym.value(), c.value(), a);
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.0015);
+  EXPECT_LT(a.worst_length_error, 0.005);
+}
+
+// Not met. The model's joint centres (MeasureModel: each relative to its bone's markers at
+// their rest offsets, the calibration's product) are 5.0-7.0 mm RMS from the truth's
+// (Full41Seed1 5.8, Seed2 7.0, Seed3 5.0, NoLeftArmSeed5 5.7, NoRightLegSeed6 5.4; 5.8-7.4
+// before the hinge centres were placed over every frame) and the worst joint-to-joint length
+// is off 1.7-3.1 %, instead of 3 mm and 1 %. Per joint (in the parent's / child's frame):
+// neck, shoulders 1-3 mm, elbows 1-4 (4-7 before), spine 2-5, hips 2-10, wrists 1-11, knees
+// 2-13 / 6-16 (the shin's frame carries its ankle), ankles 2-15 mm; the worst lengths are the
+// shins (the ankle along the shin). The ankles hold 0.13-0.17 rad for 2.5 s: their centres
+// are placed by few cycles of the slow wobble, and how many frames count as resting moves them
+// by up to 10 mm (seed 1, left: 9.8 mm with a fifth of the range, 19.4 with a tenth, 18.3 with
+// 0.35). Per frame (the joint from the wobbling markers of each frame, the tracker's figure)
+// 5.5-6.6 mm (6.2, 6.6, 5.5, 6.3, 6.4). Without wobble 0.8-0.9 mm and <= 0.22 % (Full41Seed2
+// then mis-clusters a foot).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
-  EXPECT_LT(accuracy_.joint_rms_m, 0.003);
+  EXPECT_LT(model_.joint_rms_m, 0.003) << "per frame " << accuracy_.joint_rms_m * 1000 << " mm";
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (2026-12-15). Full41Seed2 stops with "the
-// skeleton's tree does not fit" (2 of 14 bones join it nowhere); the others give a skeleton with
-// markers on the wrong bone (Full41Seed1 3, Seed3 28 with the trunk misnamed, NoLeftArmSeed5 2,
-// NoRightLegSeed6 7) and joint RMS 29, 528, 9.9, 7.3 mm, worst length 9.4, 2.3, 2.2, 2.6 %.
+// Not met: the whole pipeline from shuffled clouds (2026-12-15, after the late merge): every body
+// gives a skeleton, but with markers on the wrong bone (Full41Seed1 3, Seed2 8, Seed3 28 with the
+// trunk misnamed, NoLeftArmSeed5 7, NoRightLegSeed6 7), model joint RMS 37, 40, 96, 9.4, 7.4 mm
+// (per frame 29, 56, 528, 10.4, 7.3 mm) and worst length 9.4, 75, 2.3, 2.8, 2.6 %.
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();
@@ -457,7 +613,7 @@ TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   const Accuracy a = Measure(gym.value(), c.value());
   Print(gym.value(), c.value(), a);
   EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(a.joint_rms_m, 0.003);
+  EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.003);
   EXPECT_LT(a.worst_length_error, 0.01);
   EXPECT_EQ(a.wrong_bone_markers, 0);
 }
@@ -480,7 +636,7 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
 // Fails today; see the note above the pipeline cases. 2026-12-15: refused, "the skeleton's tree
-// does not fit: 1 of 11 bones join it nowhere" (a bone of 4 markers no joint centre reaches).
+// does not fit: 1 of 12 bones join it nowhere" (a bone of 5 markers no joint centre reaches).
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});

@@ -7,6 +7,7 @@
 
 #include "calibrator/bone_motion.h"
 #include "calibrator/marker_spread.h"
+#include "calibrator/track_pieces.h"
 
 namespace mocap::calibrator {
 namespace {
@@ -479,6 +480,8 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
   sum.merged_split_tracks =
       MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
+  sum.merged_split_tracks +=
+      MergeTrackPiecesAcrossBones({options.split_track_radius_m}, &out.labelled, &clustered);
   if (sum.merged_split_tracks > 0) {
     // The pieces of a marker split the noise level and the clusters as two markers: cluster the
     // merged tracks afresh.

@@ -29,7 +29,11 @@
 namespace mocap::calibrator {
 
 struct SkeletonCalibrationOptions {
-  MarkerLabellingOptions labelling;
+  // The labelling keeps tracks down to 3 % of the take (its own default: 10 %): a marker lost
+  // while its bone turns (a finger marker in the wrist's two seconds of a gym) comes out in
+  // pieces, the short ones hold all the evidence that the joint turned, and the calibrator merges
+  // them into their marker or drops them (track_pieces.h).
+  MarkerLabellingOptions labelling = {.min_coverage = 0.03};
   MarkerClusteringOptions clustering;
   JointEstimationOptions joints;
   SkeletonParametersOptions parameters;

@@ -1,0 +1,54 @@
+// Pieces of one marker's track that the labelling did not join and the clustering put on
+// different bones, merged back into one track before the bones are clustered afresh.
+//
+// A marker lost for a moment comes out of the labelling as two tracks that are never seen
+// together. When the marker's bone moved relative to its neighbour in one piece's frames only
+// (the wrist turned in two seconds of a gym take, the finger marker was occluded just before),
+// the distance variations of the pieces differ: the still piece clusters with the forearm, the
+// turning piece becomes a one-marker bone, and the skeleton carries two model markers for one
+// finger marker; the tracker then puts ghosts on the spare one. A piece seen only while a limb
+// held still is rigid with every bone that held still too, and clusters with any of them (a
+// wrist marker's short piece on the trunk). Whatever cluster it fell in, a track never seen
+// together with another and passing where that one sits in the frame of its bone is that
+// marker: nothing else is where a marker is while it is gone.
+#pragma once
+
+#include <vector>
+
+#include "calibrator/marker_sequence.h"
+
+namespace mocap::calibrator {
+
+struct TrackPieceOptions {
+  // A piece passes within this distance of the other track's place on its bone (bone frame),
+  // metres: the labelling's split-track radius (marker sets keep markers several centimetres
+  // apart).
+  double radius_m = 0.015;
+  // Frames of the piece that must come within `radius_m`: one frame could be a limb passing.
+  int min_near_frames = 3;
+  // Share of the shorter track's frames that two tracks may share and still be pieces of one
+  // marker: in a shared frame one of them holds a ghost or a stray point the labelling took (the
+  // demo's take: 6 of the finger piece's 600 frames). Two markers worn together are seen
+  // together in most frames.
+  double max_shared_fraction = 0.02;
+  // Tracks that still cover less than this fraction of the take after the merges are dropped: a
+  // piece that joined no marker is a ghost the labelling followed or two markers' pieces joined
+  // into one, and a bone or a model marker made of it tracks nothing (the labelling's own
+  // threshold for a marker; the calibrator has it keep shorter pieces so that they can merge).
+  double min_track_coverage = 0.1;
+  // Tracks seen in fewer frames than this are neither merged nor dropped: they show no distance
+  // variation (MarkerClusteringOptions::min_overlap_frames) and the calibrator sets them aside
+  // as rare tracks, listed as unused.
+  int min_piece_frames = 30;
+};
+
+// Merges every track into a track (of its own cluster or another, of three markers or more)
+// that it is (almost) never seen with and whose place on that bone it passes within the radius,
+// the nearest first (in a frame both hold a point, the track keeps its own); then drops the
+// tracks that still cover too little. Removes the merged and dropped tracks from `sequence` and
+// renumbers `clusters` (a merged track stays on the cluster of the track it joined; emptied
+// clusters go). Returns the tracks merged or dropped.
+int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequence* sequence,
+                                std::vector<std::vector<int>>* clusters);
+
+}  // namespace mocap::calibrator

@@ -1,0 +1,174 @@
+// Skeleton calibration on the demo's own calibration take: the studio's gym motion (seed 7, the
+// demo's noise, ghosts and occlusion), each actor's share written as an unlabelled point-cloud
+// C3D exactly as `./mocap demo` writes it (WriteCalibrationTrial) and read back as the
+// calibrator reads it. Every track is traced back to the studio marker it was made of, and the
+// calibrated skeleton is compared with the studio's truth: one model marker per worn marker, each
+// on the bone of its truth, and the truth's tree.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "calibrator/c3d_input.h"
+#include "calibrator/skeleton_calibrator.h"
+#include "deploy/demo/calibration_trial.h"
+#include "services/sim/scenario.h"
+#include "tests/util/test_paths.h"
+
+namespace mocap::calibrator {
+namespace {
+
+// The demo's studio (deploy/demo/demo_main.cc: DemoOptions and StudioOptions for the gym take).
+sim::ScenarioOptions DemoGym(int actors) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = 7;
+  o.actors = actors;
+  o.seconds = 0;
+  o.ghost_rate = 0.05;
+  o.occlusion = 0.1;
+  return o;
+}
+
+struct TakeCalibration {
+  model::Skeleton truth;
+  SkeletonCalibration calibration;
+  // Per labelled track: the studio marker most of its samples were (-1: a ghost), and the share
+  // of its samples that were.
+  std::vector<int> truth_of_track;
+  std::vector<double> purity_of_track;
+};
+
+// Actor `actor`'s take, as the demo makes it, calibrated with `options`.
+Result<TakeCalibration> CalibrateDemoTake(const sim::Scenario& gym, int actor,
+                                          const SkeletonCalibrationOptions& options) {
+  const auto path = testing::ScratchDir() / ("gym_actor" + std::to_string(actor + 1) + ".c3d");
+  Result<demo::CalibrationTrial> trial = demo::WriteCalibrationTrial(gym, actor, path);
+  if (!trial.ok()) return trial.status();
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  if (!clouds.ok()) return clouds.status();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), options);
+  if (!c.ok()) return c.status();
+  TakeCalibration out;
+  out.truth = gym.actors[actor].skeleton();
+  out.calibration = std::move(c.value());
+  const LabelledSequence& labelled = out.calibration.labelled;
+  for (int t = 0; t < labelled.marker_count(); ++t) {
+    std::map<int, int> votes;
+    int samples = 0;
+    for (int f = 0; f < labelled.frame_count; ++f) {
+      if (!labelled.present(t, f)) continue;
+      ++samples;
+      const auto& points = clouds->frames[f];
+      for (size_t i = 0; i < points.size(); ++i)
+        if (points[i] == labelled.positions[t][f]) {
+          ++votes[trial->truth[f][i]];
+          break;
+        }
+    }
+    int best = -1, best_votes = 0;
+    for (const auto& [marker, n] : votes)
+      if (n > best_votes) best = marker, best_votes = n;
+    out.truth_of_track.push_back(best);
+    out.purity_of_track.push_back(samples ? double(best_votes) / samples : 0);
+  }
+  return out;
+}
+
+std::string TruthMarkerName(const TakeCalibration& c, int marker) {
+  return marker >= 0 ? c.truth.marker(marker).name : std::string("ghost");
+}
+
+// Every calibrated bone with its model markers (and the studio marker of each) and its parent.
+std::string Describe(const TakeCalibration& c) {
+  const model::Skeleton& s = c.calibration.skeleton;
+  std::ostringstream out;
+  for (int b = 0; b < s.bone_count(); ++b) {
+    out << "  " << s.bone(b).name << " <- "
+        << (s.bone(b).parent >= 0 ? s.bone(s.bone(b).parent).name : std::string("-")) << ":";
+    for (size_t t = 0; t < c.calibration.bone_of_marker.size(); ++t)
+      if (c.calibration.bone_of_marker[t] == b)
+        out << " " << TruthMarkerName(c, c.truth_of_track[t]) << "("
+            << static_cast<int>(100 * c.purity_of_track[t]) << "%)";
+    out << "\n";
+  }
+  for (const auto& w : c.calibration.summary.warnings) out << "  warning: " << w << "\n";
+  return out.str();
+}
+
+// What must hold of a skeleton calibrated from a full 41-marker take: each studio marker is the
+// truth of exactly one model marker; the model markers of one bone are all of one studio bone
+// and carry its name; each bone's parent is that studio bone's parent, skipping studio bones
+// the calibration cannot tell apart from their parent (a shoulder bone that carries one marker
+// and barely turns against the chest).
+void ExpectMatchesTruth(const TakeCalibration& c) {
+  const model::Skeleton& s = c.calibration.skeleton;
+  const std::vector<int>& bone_of = c.calibration.bone_of_marker;
+  SCOPED_TRACE("calibrated:\n" + Describe(c));
+  std::map<int, int> model_markers_of_truth;
+  for (size_t t = 0; t < bone_of.size(); ++t)
+    if (bone_of[t] >= 0) ++model_markers_of_truth[c.truth_of_track[t]];
+  EXPECT_EQ(s.marker_count(), c.truth.marker_count());
+  for (int m = 0; m < c.truth.marker_count(); ++m)
+    EXPECT_EQ(model_markers_of_truth[m], 1) << TruthMarkerName(c, m) << ": model markers";
+  EXPECT_EQ(model_markers_of_truth.count(-1), 0u) << "ghost tracks on a bone";
+  // Studio bone of each calibrated bone, by its markers.
+  std::vector<std::set<int>> truth_bones(s.bone_count());
+  for (size_t t = 0; t < bone_of.size(); ++t)
+    if (bone_of[t] >= 0 && c.truth_of_track[t] >= 0)
+      truth_bones[bone_of[t]].insert(c.truth.marker(c.truth_of_track[t]).bone);
+  for (int b = 0; b < s.bone_count(); ++b) {
+    ASSERT_EQ(truth_bones[b].size(), 1u) << s.bone(b).name << " holds markers of several bones";
+    const int truth_bone = *truth_bones[b].begin();
+    EXPECT_EQ(s.bone(b).name, c.truth.bone(truth_bone).name);
+    if (s.bone(b).parent < 0) continue;
+    // The truth ancestor that is a calibrated bone.
+    int up = c.truth.bone(truth_bone).parent;
+    while (up >= 0 && s.FindBone(c.truth.bone(up).name) < 0) up = c.truth.bone(up).parent;
+    ASSERT_GE(up, 0) << s.bone(b).name << " has no studio ancestor among the calibrated bones";
+    EXPECT_EQ(s.bone(s.bone(b).parent).name, c.truth.bone(up).name)
+        << "parent of " << s.bone(b).name;
+  }
+}
+
+// The one-actor take. Each of the calibrator's piece rules is needed here: LFIN comes out of the
+// labelling in two pieces (600 frames of the wrist turning, the rest still, 6 frames shared);
+// merged across bones they are one hand marker, where before the still piece stayed on the
+// forearm and the turning one made a one-marker LeftHand, 42 model markers for 41 (the tracker
+// put the demo's labelled ghosts on the spare one). RFIN's wrist-turning samples are a
+// 177-frame piece the labelling's 10 % coverage dropped (RFIN then clustered with the forearm:
+// no RightHand); kept, it merges. Kept too is a 193-frame track of LWRA and LWRB samples joined
+// into one that merges with nothing: dropped after the merges, or the skeleton is refused (a
+// two-marker bone that joins nowhere).
+TEST(CalibratorDemoTake, OneActorSkeletonHasOneModelMarkerPerWornMarker) {
+  Result<sim::Scenario> gym = sim::MakeScenario(DemoGym(1));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<TakeCalibration> c = CalibrateDemoTake(gym.value(), 0, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  std::cout << "actor 1 of 1:\n" << Describe(c.value());
+  ExpectMatchesTruth(c.value());
+}
+
+// The two-actor take (the demo's `--actors 2`). Before: actor 1 had RWRA in three pieces on three
+// clusters (one on its left upper arm, from frames where both arms held still) and LTHI's samples of the hip exercise dropped by the labelling, so LTHI
+// clustered with the pelvis and the shank joined nowhere (44 model markers, a foot on the hips);
+// actor 2 lost the wrist exercise of both finger markers the same way (forearm and hand one
+// bone). With the short pieces kept and merged both skeletons match the studio's.
+class CalibratorDemoTakeTwoActors : public ::testing::TestWithParam<int> {};
+
+TEST_P(CalibratorDemoTakeTwoActors, SkeletonMatchesTheStudioActor) {
+  Result<sim::Scenario> gym = sim::MakeScenario(DemoGym(2));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<TakeCalibration> c = CalibrateDemoTake(gym.value(), GetParam(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  std::cout << "actor " << GetParam() + 1 << " of 2:\n" << Describe(c.value());
+  ExpectMatchesTruth(c.value());
+}
+
+INSTANTIATE_TEST_SUITE_P(Actors, CalibratorDemoTakeTwoActors, ::testing::Values(0, 1));
+
+}  // namespace
+}  // namespace mocap::calibrator

@@ -85,7 +85,8 @@ int MergeOnePass(const TrackPieceOptions& options, LabelledSequence* seq,
           continue;
         if (!RarelyTogether(*seq, piece, track, options.max_shared_fraction)) continue;
         const Nearness near = NearPlace(*seq, piece, track, partners, options.radius_m);
-        if (near.frames >= options.min_near_frames)
+        if (near.frames >= options.min_near_frames &&
+            near.frames >= options.min_near_fraction * frames_seen[piece])
           candidates.push_back({near.closest_m, piece, track});
       }
     }

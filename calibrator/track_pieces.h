@@ -24,8 +24,14 @@ struct TrackPieceOptions {
   // metres: the labelling's split-track radius (marker sets keep markers several centimetres
   // apart).
   double radius_m = 0.015;
-  // Frames of the piece that must come within `radius_m`: one frame could be a limb passing.
+  // Frames of the piece that must come within `radius_m`: one frame could be a limb passing ...
   int min_near_frames = 3;
+  // ... and the share of the piece's frames that must: a piece of the marker sits at its place
+  // while its bone holds still against the other track's, and passes it again and again while
+  // it turns to and fro (the demo's wrist pieces: 37-44 % of their frames, a piece on the same
+  // bone all), where a piece of another marker only passes by (2-15 % in the studio's seed-6
+  // gym, whose pieces several tracks would take alike).
+  double min_near_fraction = 0.25;
   // Share of the shorter track's frames that two tracks may share and still be pieces of one
   // marker: in a shared frame one of them holds a ghost or a stray point the labelling took (the
   // demo's take: 6 of the finger piece's 600 frames). Two markers worn together are seen

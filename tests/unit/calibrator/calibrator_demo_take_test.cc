@@ -6,7 +6,9 @@
 // on the bone of its truth, and the truth's tree.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <set>
@@ -14,6 +16,7 @@
 
 #include "calibrator/c3d_input.h"
 #include "calibrator/skeleton_calibrator.h"
+#include "calibrator/track_pieces.h"
 #include "deploy/demo/calibration_trial.h"
 #include "services/sim/scenario.h"
 #include "tests/util/test_paths.h"
@@ -169,6 +172,53 @@ TEST_P(CalibratorDemoTakeTwoActors, SkeletonMatchesTheStudioActor) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Actors, CalibratorDemoTakeTwoActors, ::testing::Values(0, 1));
+
+// The piece rules on exact data: a rigid bone of four markers turning and moving; marker 3's
+// track is absent in frames 500-699, where a piece (sharing three frames with it, where the
+// labelling gave it a stray point) holds marker 3; it is absent again in 800-999, where a
+// point of another body part sweeps past marker 3's place, within the radius in about a tenth
+// of its frames only. The piece merges into marker 3 (keeping marker 3's own samples where both
+// hold one), the passer-by stays a track of its own.
+TEST(CalibratorTrackPieces, PieceMergesIntoItsMarkerAndAPasserByDoesNot) {
+  constexpr int kFrames = 1200;
+  const std::vector<Eigen::Vector3d> local = {
+      {0.1, 0, 0}, {0, 0.12, 0}, {0, 0, 0.09}, {0.07, 0.07, 0.03}};
+  auto pose = [](int f) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = (Eigen::AngleAxisd(0.5 * std::sin(2 * M_PI * f / 400.0), Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(0.3 * std::sin(2 * M_PI * f / 290.0), Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(0.001 * f, 0, 1);
+    return t;
+  };
+  LabelledSequence seq;
+  seq.frame_count = kFrames;
+  seq.positions.assign(6, std::vector<Eigen::Vector3d>(kFrames, MissingPoint()));
+  for (int f = 0; f < kFrames; ++f) {
+    for (int m = 0; m < 4; ++m) seq.positions[m][f] = pose(f) * local[m];
+    const Eigen::Vector3d marker3 = seq.positions[3][f];
+    if (f >= 497 && f < 700) seq.positions[4][f] = marker3;  // the piece
+    if (f >= 497 && f < 500) seq.positions[4][f] = marker3 + Eigen::Vector3d(0, 0, 0.05);
+    if (f >= 800 && f < 1000)  // the passer-by, 10 cm off but near marker 3 at both ends
+      seq.positions[5][f] =
+          marker3 + Eigen::Vector3d(0.1 * std::abs(std::sin(M_PI * (f - 800) / 200.0)), 0, 0);
+    if ((f >= 500 && f < 700) || (f >= 800 && f < 1000)) seq.positions[3][f] = MissingPoint();
+  }
+  const std::vector<Eigen::Vector3d> truth3 = [&] {
+    std::vector<Eigen::Vector3d> t;
+    for (int f = 0; f < kFrames; ++f) t.push_back(pose(f) * local[3]);
+    return t;
+  }();
+  std::vector<std::vector<int>> clusters = {{0, 1, 2, 3}, {4}, {5}};
+  EXPECT_EQ(MergeTrackPiecesAcrossBones({}, &seq, &clusters), 1);
+  ASSERT_EQ(seq.marker_count(), 5);
+  EXPECT_EQ(clusters, (std::vector<std::vector<int>>{{0, 1, 2, 3}, {4}}));
+  for (int f = 0; f < 800; ++f) {
+    ASSERT_TRUE(seq.present(3, f)) << f;
+    EXPECT_LT((seq.positions[3][f] - truth3[f]).norm(), 1e-12) << f;
+  }
+  for (int f = 800; f < 1000; ++f) EXPECT_FALSE(seq.present(3, f)) << f;
+}
 
 }  // namespace
 }  // namespace mocap::calibrator

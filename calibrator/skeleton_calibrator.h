@@ -91,7 +91,8 @@ struct SkeletonCalibrationSummary {
   // The score used to choose among sequences (lower is better), millimetres.
   double score = 0;
   // Tracks found to be one marker seen in turns (never together, one place on their bone) and
-  // merged after clustering.
+  // merged after clustering, pieces merged across bones, and short pieces that merged with
+  // nothing and were dropped (track_pieces.h).
   int merged_split_tracks = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;

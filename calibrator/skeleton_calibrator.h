@@ -29,7 +29,11 @@
 namespace mocap::calibrator {
 
 struct SkeletonCalibrationOptions {
-  MarkerLabellingOptions labelling;
+  // The labelling keeps tracks down to 3 % of the take (its own default: 10 %): a marker lost
+  // while its bone turns (a finger marker in the wrist's two seconds of a gym) comes out in
+  // pieces, the short ones hold all the evidence that the joint turned, and the calibrator merges
+  // them into their marker or drops them (track_pieces.h).
+  MarkerLabellingOptions labelling = {.min_coverage = 0.03};
   MarkerClusteringOptions clustering;
   JointEstimationOptions joints;
   SkeletonParametersOptions parameters;
@@ -87,7 +91,8 @@ struct SkeletonCalibrationSummary {
   // The score used to choose among sequences (lower is better), millimetres.
   double score = 0;
   // Tracks found to be one marker seen in turns (never together, one place on their bone) and
-  // merged after clustering.
+  // merged after clustering, pieces merged across bones, and short pieces that merged with
+  // nothing and were dropped (track_pieces.h).
   int merged_split_tracks = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;

@@ -70,6 +70,10 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["template_matched"] = s.naming.matched;
   j["template_missing"] = s.naming.missing;
   j["naming_notes"] = s.naming.notes;
+  nlohmann::json covers = nlohmann::json::object();
+  for (size_t b = 0; b < s.naming.covers.size(); ++b)
+    if (!s.naming.covers[b].empty()) covers[s.naming.names[b]] = s.naming.covers[b];
+  j["template_covers"] = covers;
   j["unused_markers"] = s.unused_markers.size();
   j["rare_tracks"] = s.rare_tracks.size();
   j["warnings"] = s.warnings;

@@ -339,15 +339,18 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq,
 
 // A marker that the clustering left as a bone of its own and the structure hung somewhere as a
 // leaf (a shoulder marker sliding on the trunk) can keep a humanoid from matching the template:
-// no template bone takes a second child there. When the template matches without that leaf,
-// its marker goes to the bone it is most rigid with (the smallest worst distance std to that
-// bone's markers) and the leaf's joint is dropped. One leaf at a time, while that helps.
+// no template bone takes a second child there. When the template matches without such leaves,
+// their markers go to the bone each is most rigid with (the smallest worst distance std to that
+// bone's markers) and their joints are dropped. All one-marker leaves are left out first; those
+// that make the template's match better are then put back, the cheapest joint first, so that a
+// real one-marker hand stays a hand.
 template <typename Build, typename Kept>
 void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
                           std::vector<char>* keep, std::vector<std::vector<int>>* clustered,
                           std::vector<JointEstimate>* solved, Kept* kept, TemplateMatch* naming,
                           std::vector<std::string>* warnings) {
   const int bones = static_cast<int>(clustered->size());
+  std::vector<std::pair<double, int>> leaves;  // (joint cost, bone)
   for (int b = 0; b < bones; ++b) {
     if (!(*keep)[b] || (*clustered)[b].size() != 1) continue;
     int joint = -1, uses = 0;
@@ -356,17 +359,43 @@ void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
         joint = static_cast<int>(j);
         ++uses;
       }
-    if (uses != 1) continue;
-    std::vector<char> trial_keep = *keep;
-    trial_keep[b] = 0;
-    std::vector<JointEstimate> trial_joints = *solved;
-    trial_joints.erase(trial_joints.begin() + joint);
-    const auto trial = build(trial_keep, trial_joints);
-    const TemplateMatch match =
+    if (uses == 1) leaves.push_back({(*solved)[joint].cost_m, b});
+  }
+  if (leaves.empty()) return;
+  std::sort(leaves.begin(), leaves.end());
+  auto match_without = [&](const std::vector<char>& out, std::vector<char>* trial_keep,
+                           std::vector<JointEstimate>* trial_joints) {
+    *trial_keep = *keep;
+    trial_joints->clear();
+    for (int b = 0; b < bones; ++b)
+      if (out[b]) (*trial_keep)[b] = 0;
+    for (const auto& j : *solved)
+      if (!out[j.bone_a] && !out[j.bone_b]) trial_joints->push_back(j);
+    const auto trial = build(*trial_keep, *trial_joints);
+    const TemplateMatch m =
         MatchHumanoidTemplate(static_cast<int>(trial.markers_of_bone.size()), trial.geometry);
-    if (!match.matched) continue;
+    return m.matched ? m.score : -std::numeric_limits<double>::infinity();
+  };
+  std::vector<char> out(bones, 0);
+  for (const auto& [cost, b] : leaves) out[b] = 1;
+  std::vector<char> trial_keep;
+  std::vector<JointEstimate> trial_joints;
+  double score = match_without(out, &trial_keep, &trial_joints);
+  if (!std::isfinite(score)) return;
+  // A leaf is put back when the match is better with it: a leaf that fits adds its bone, one
+  // that fits nowhere makes the match rename others (a head marker's leaf sends the head to an
+  // arm) and costs more than it adds.
+  for (const auto& [cost, b] : leaves) {
+    out[b] = 0;
+    const double with = match_without(out, &trial_keep, &trial_joints);
+    if (with > score) score = with;
+    else out[b] = 1;
+  }
+  match_without(out, &trial_keep, &trial_joints);
+  std::vector<std::pair<int, double>> target_of(bones, {-1, 0.0});  // (bone, worst std)
+  for (int b = 0; b < bones; ++b) {
+    if (!out[b]) continue;
     const int marker = (*clustered)[b][0];
-    int target = -1;
     double best = std::numeric_limits<double>::infinity();
     for (int t = 0; t < bones; ++t) {
       if (t == b || !trial_keep[t] || (*clustered)[t].empty()) continue;
@@ -375,23 +404,25 @@ void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
         if (std::isfinite(stddev(marker, m))) worst = std::max(worst, stddev(marker, m));
       if (worst < best) {
         best = worst;
-        target = t;
+        target_of[b] = {t, worst};
       }
     }
-    if (target < 0) continue;
-    (*clustered)[target].push_back(marker);
+    if (target_of[b].first < 0) return;
+  }
+  for (int b = 0; b < bones; ++b) {
+    if (!out[b]) continue;
+    const int marker = (*clustered)[b][0];
+    (*clustered)[target_of[b].first].push_back(marker);
     (*clustered)[b].clear();
-    *keep = std::move(trial_keep);
-    *solved = std::move(trial_joints);
-    *kept = build(*keep, *solved);
-    *naming = MatchHumanoidTemplate(static_cast<int>(kept->markers_of_bone.size()),
-                                    kept->geometry);
     warnings->push_back("marker " + std::to_string(marker) +
                         " was a bone of its own that no template bone takes; it goes to the bone "
                         "it is most rigid with (distance std up to " +
-                        std::to_string(best * 1000) + " mm)");
-    if (naming->matched) return;
+                        std::to_string(target_of[b].second * 1000) + " mm)");
   }
+  *keep = std::move(trial_keep);
+  *solved = std::move(trial_joints);
+  *kept = build(*keep, *solved);
+  *naming = MatchHumanoidTemplate(static_cast<int>(kept->markers_of_bone.size()), kept->geometry);
 }
 
 }  // namespace
@@ -698,6 +729,14 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (!sum.naming.matched && options.use_template)
     sum.warnings.push_back("bones not named after the humanoid template: " +
                            (sum.naming.notes.empty() ? std::string() : sum.naming.notes.back()));
+  for (size_t b = 0; b < sum.naming.covers.size(); ++b) {
+    if (sum.naming.covers[b].empty()) continue;
+    std::string chain;
+    for (const auto& name : sum.naming.covers[b]) chain += ", " + name;
+    sum.warnings.push_back("a coarser humanoid: " + sum.naming.names[b] + " also stands for" +
+                           chain.substr(1) +
+                           " (the motion did not bend the trunk enough to tell them apart)");
+  }
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   Report(progress, context, "done", 1.0);
   return out;

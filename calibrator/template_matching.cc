@@ -22,6 +22,10 @@ constexpr double kLimbSkipPenalty = 0.6;
 constexpr double kTruncatePenalty = 0.15;
 constexpr double kLengthWeight = 3.0;
 constexpr double kRootDepthPenalty = 0.4;
+// Cost of a calibrated bone standing for one more template trunk bone (a trunk calibrated as one
+// bone: Hips standing for Spine and Chest too). More than skipping a bare bone, so that a trunk
+// with a bone of its own for the chest keeps it.
+constexpr double kCoverPenalty = 0.5;
 
 struct Template {
   int n = 0;
@@ -67,6 +71,8 @@ class Matcher {
   }
 
   // Best score of mapping the subtree of u (entered from `from` through joint `via`) with u -> t.
+  // A bone may also stand for a chain of trunk bones below t (a trunk the motion barely bent is
+  // one rigid body): its children then take the branches of every bone of the chain.
   double Best(int u, int from, int via, int t) {
     const auto key = std::make_tuple(u, from, t);
     if (auto it = memo_.find(key); it != memo_.end()) return it->second.score;
@@ -74,29 +80,6 @@ class Matcher {
     std::vector<std::pair<int, int>> kids;  // (child, joint)
     for (const auto& [v, j] : adjacency_[u])
       if (v != from) kids.push_back({v, j});
-    const auto& branches = tpl_.children[t];
-    if (kids.size() > branches.size()) {
-      memo_[key] = entry;
-      return kImpossible;
-    }
-    // value[c][b]: best score of child c placed in branch b, and where.
-    std::vector<std::vector<double>> value(kids.size(), std::vector<double>(branches.size()));
-    std::vector<std::vector<int>> where(kids.size(), std::vector<int>(branches.size(), -1));
-    for (size_t c = 0; c < kids.size(); ++c)
-      for (size_t b = 0; b < branches.size(); ++b) {
-        std::vector<int> nodes;
-        tpl_.Subtree(branches[b], &nodes);
-        value[c][b] = kImpossible;
-        for (int tt : nodes) {
-          const double sub = Best(kids[c].first, u, kids[c].second, tt);
-          if (sub <= kImpossible / 2) continue;
-          const double v = sub - SkipCost(t, tt) + LengthTerm(via, kids[c].second, t, tt);
-          if (v > value[c][b]) {
-            value[c][b] = v;
-            where[c][b] = tt;
-          }
-        }
-      }
     if (kids.empty()) {
       std::vector<int> below;
       tpl_.Subtree(t, &below);
@@ -104,35 +87,34 @@ class Matcher {
       memo_[key] = entry;
       return entry.score;
     }
-    // Injective assignment of children to branches (at most 3 of each: brute force).
-    std::vector<int> perm(branches.size());
-    for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);
-    double best = kImpossible;
-    std::vector<int> best_assign;
-    std::sort(perm.begin(), perm.end());
-    do {
-      double s = 1.0;
-      for (size_t c = 0; c < kids.size() && s > kImpossible / 2; ++c) {
-        const double v = value[c][perm[c]];
-        s = v <= kImpossible / 2 ? kImpossible : s + v;
+    for (const std::vector<int>& chain : Chains(t)) {
+      // The branches leaving the chain, each with the chain bone it leaves from.
+      std::vector<std::pair<int, int>> branches;  // (anchor, branch root)
+      for (size_t i = 0; i < chain.size(); ++i)
+        for (int c : tpl_.children[chain[i]])
+          if (i + 1 == chain.size() || c != chain[i + 1]) branches.push_back({chain[i], c});
+      if (kids.size() > branches.size()) continue;
+      const double cover = kCoverPenalty * static_cast<double>(chain.size() - 1);
+      std::vector<int> assign;
+      const double s = AssignChildren(u, t, via, kids, branches, &assign) - cover;
+      if (s > entry.score + 1e-12) {
+        entry.score = s;
+        entry.kids = kids;
+        entry.assign = std::move(assign);
+        entry.chain = chain;
       }
-      if (s > best + 1e-12) {
-        best = s;
-        best_assign.assign(kids.size(), -1);
-        for (size_t c = 0; c < kids.size(); ++c) best_assign[c] = where[c][perm[c]];
-      }
-    } while (std::next_permutation(perm.begin(), perm.end()));
-    entry.score = best;
-    entry.kids = kids;
-    entry.assign = best_assign;
+    }
     memo_[key] = entry;
-    return best;
+    return entry.score;
   }
 
-  void Collect(int u, int from, int t, std::vector<int>* mapping) {
+  void Collect(int u, int from, int t, std::vector<int>* mapping,
+               std::vector<std::vector<int>>* covers) {
     (*mapping)[u] = t;
     const Entry& e = memo_.at(std::make_tuple(u, from, t));
-    for (size_t c = 0; c < e.kids.size(); ++c) Collect(e.kids[c].first, u, e.assign[c], mapping);
+    if (e.chain.size() > 1) (*covers)[u].assign(e.chain.begin() + 1, e.chain.end());
+    for (size_t c = 0; c < e.kids.size(); ++c)
+      Collect(e.kids[c].first, u, e.assign[c], mapping, covers);
   }
 
   const Template& tpl() const { return tpl_; }
@@ -142,7 +124,72 @@ class Matcher {
     double score = kImpossible;
     std::vector<std::pair<int, int>> kids;
     std::vector<int> assign;
+    // The template bones u stands for: t, then the trunk bones below it that it covers.
+    std::vector<int> chain;
   };
+
+  // The chains a bone mapped to t may stand for: t alone, then t with one, two, ... trunk bones
+  // below it (Spine, Chest), never a limb: a limb joint that did not move is a limb not
+  // calibrated, but a spine that did not bend is still a trunk.
+  std::vector<std::vector<int>> Chains(int t) const {
+    std::vector<std::vector<int>> chains{{t}};
+    if (!IsTrunk(t)) return chains;
+    for (;;) {
+      int next = -1;
+      for (int c : tpl_.children[chains.back().back()])
+        if (IsTrunk(c) && model::kHumanoidTemplate[c].name != "Hips") next = c;
+      if (next < 0) return chains;
+      chains.push_back(chains.back());
+      chains.back().push_back(next);
+    }
+  }
+  static bool IsTrunk(int t) {
+    const std::string_view name = model::kHumanoidTemplate[t].name;
+    return name == "Hips" || name == "Spine" || name == "Chest";
+  }
+
+  // Best injective placement of the children of u (mapped to t) in `branches`; `assign`
+  // receives the template bone of each child.
+  double AssignChildren(int u, int t, int via, const std::vector<std::pair<int, int>>& kids,
+                        const std::vector<std::pair<int, int>>& branches,
+                        std::vector<int>* assign) {
+    // value[c][b]: best score of child c placed in branch b, and where.
+    std::vector<std::vector<double>> value(kids.size(), std::vector<double>(branches.size()));
+    std::vector<std::vector<int>> where(kids.size(), std::vector<int>(branches.size(), -1));
+    for (size_t c = 0; c < kids.size(); ++c)
+      for (size_t b = 0; b < branches.size(); ++b) {
+        std::vector<int> nodes;
+        tpl_.Subtree(branches[b].second, &nodes);
+        value[c][b] = kImpossible;
+        for (int tt : nodes) {
+          const double sub = Best(kids[c].first, u, kids[c].second, tt);
+          if (sub <= kImpossible / 2) continue;
+          const double v =
+              sub - SkipCost(branches[b].first, tt) + LengthTerm(via, kids[c].second, t, tt);
+          if (v > value[c][b]) {
+            value[c][b] = v;
+            where[c][b] = tt;
+          }
+        }
+      }
+    // Injective assignment of children to branches (at most 5 of each: brute force).
+    std::vector<int> perm(branches.size());
+    for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);
+    double best = kImpossible;
+    do {
+      double s = 1.0;
+      for (size_t c = 0; c < kids.size() && s > kImpossible / 2; ++c) {
+        const double v = value[c][perm[c]];
+        s = v <= kImpossible / 2 ? kImpossible : s + v;
+      }
+      if (s > best + 1e-12) {
+        best = s;
+        assign->assign(kids.size(), -1);
+        for (size_t c = 0; c < kids.size(); ++c) (*assign)[c] = where[c][perm[c]];
+      }
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    return best;
+  }
 
   // Template bones strictly between t and its descendant tt, skipped. Marker sets leave the
   // short bones bare (spine, neck, clavicles, toes) and those are cheap to skip; a long limb bone
@@ -311,6 +358,7 @@ TemplateMatch MatchHumanoidTemplate(int n, const TreeGeometry& g) {
     out.matched = false;
     out.names.clear();
     for (int i = 0; i < n; ++i) out.names.push_back("bone_" + std::to_string(i));
+    out.covers.assign(n, {});
     out.root = CentralBone(n, g);
     out.notes.push_back(why);
     return out;
@@ -336,13 +384,20 @@ TemplateMatch MatchHumanoidTemplate(int n, const TreeGeometry& g) {
     }
   if (best_root < 0) return generic("the structure does not fit the humanoid template");
   std::vector<int> mapping(n, -1);
-  matcher.Collect(best_root, -1, best_t, &mapping);
+  std::vector<std::vector<int>> covers(n);
+  matcher.Collect(best_root, -1, best_t, &mapping, &covers);
   out.matched = true;
   out.root = best_root;
+  out.score = best;
+  out.covers.resize(n);
   std::vector<char> used(model::kHumanoidTemplate.size(), 0);
   for (int i = 0; i < n; ++i) {
     out.names.push_back(std::string(model::kHumanoidTemplate[mapping[i]].name));
     used[mapping[i]] = 1;
+    for (int t : covers[i]) {
+      out.covers[i].push_back(std::string(model::kHumanoidTemplate[t].name));
+      used[t] = 1;
+    }
   }
   for (size_t t = 0; t < used.size(); ++t)
     if (!used[t]) out.missing.push_back(std::string(model::kHumanoidTemplate[t].name));

@@ -4,7 +4,10 @@
 // The calibrated tree is matched to the template as a topological minor: every calibrated bone
 // maps to a distinct template bone, every calibrated joint to a template path (bones without
 // markers, e.g. no Spine markers, are skipped at a small cost), and the children of a bone go to
-// distinct branches. Among the structural matches a soft length term (joint-to-joint distance
+// distinct branches. A trunk bone may stand for a chain of template trunk bones (Hips, Spine,
+// Chest): a motion that barely bends the spine leaves the pelvis and the chest one rigid body, and
+// the thighs, the head and the upper arms then all hang from it (at a cost, so that a trunk in
+// pieces keeps its pieces). Among the structural matches a soft length term (joint-to-joint distance
 // against the template's proportions times the actor's size, taken from the T-pose extent)
 // separates arms from legs and neck from spine. Left and right are symmetric in the template; they
 // are told apart by handedness from the rest pose: up points from the Hips to the head end of the
@@ -35,8 +38,15 @@ struct TemplateMatch {
   bool matched = false;
   std::vector<std::string> names;  // per bone
   int root = 0;
+  // The match's score (one per bone placed, less the costs of skipped, truncated and covered
+  // template bones and of lengths off the template's proportions): higher is better; compares
+  // matches of variants of one tree.
+  double score = 0;
   // Template bones that no calibrated bone maps to.
   std::vector<std::string> missing;
+  // Per bone: the template trunk bones it stands for besides its own name (a trunk calibrated as
+  // one bone named Hips also covers Spine and Chest); empty for most bones and when unmatched.
+  std::vector<std::vector<std::string>> covers;
   // Why the template did not match, or which side decision was uncertain.
   std::vector<std::string> notes;
 };

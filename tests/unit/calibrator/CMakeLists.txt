@@ -13,3 +13,6 @@ mocap_add_test(NAME calibrator_real_data_test SOURCES calibrator_real_data_test.
 
 mocap_add_test(NAME calibrator_labelling_real_data_test SOURCES labelling_real_data_test.cc
   LIBS mocap_calibrator mocap_formats)
+
+mocap_add_test(NAME calibrator_template_test SOURCES template_matching_test.cc
+  LIBS mocap_calibrator)

@@ -97,6 +97,25 @@ void PrintSummary(const SkeletonCalibration& c) {
   for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
 }
 
+// Per joint, at the rest frame: its distance to each marker of the two bones it joins (by label),
+// to see where a centre that gives a wrong length sits.
+void PrintJointsAtRest(const SkeletonCalibration& c, const std::vector<std::string>& labels) {
+  const int rest = c.summary.parameters.rest_frame;
+  for (const auto& j : c.joints) {
+    if (rest >= static_cast<int>(j.world.size()) || !IsPresent(j.world[rest])) continue;
+    std::cout << j.parent << "-" << j.bone << " (" << j.cost_m * 1000 << " mm):";
+    for (int m = 0; m < static_cast<int>(c.bone_of_marker.size()); ++m) {
+      const int b = c.bone_of_marker[m];
+      if (b < 0 || m >= static_cast<int>(labels.size())) continue;
+      const std::string& name = c.skeleton.bone(b).name;
+      if ((name != j.bone && name != j.parent) || !c.labelled.present(m, rest)) continue;
+      std::cout << " " << labels[m] << " "
+                << static_cast<int>((c.labelled.positions[m][rest] - j.world[rest]).norm() * 1000);
+    }
+    std::cout << "\n";
+  }
+}
+
 // 01.asf (PROVENANCE.md: metres = length / 0.45 * 0.0254). An ASF bone runs from its joint to
 // its child's joint, as BoneLength measures: femur hip-knee (UpperLeg), tibia knee-ankle
 // (LowerLeg), humerus shoulder-elbow (UpperArm), radius elbow-wrist (LowerArm).
@@ -254,6 +273,7 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   PrintSummary(c.value());
   std::cout << TreeWithLabels(c.value(), file->labels);
+  PrintJointsAtRest(c.value(), file->labels);
   EXPECT_TRUE(c->summary.naming.matched);
   ExpectLongBonesMatchTheAsf(c->skeleton);
 }

@@ -1,0 +1,116 @@
+// Naming against the humanoid template (template_matching.h) on exact geometry: a standing actor
+// built bone by bone, with the trunk in pieces or as one rigid bone, in a world whose up axis and
+// facing are not the template's.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "calibrator/template_matching.h"
+
+namespace mocap::calibrator {
+namespace {
+
+// A standing 1.7 m actor: z up, facing +y, so the left side is -x. Bones are added with their
+// parent, the joint's centre and one or two marker positions.
+class Actor {
+ public:
+  int Add(const std::string& name, int parent, const Eigen::Vector3d& joint,
+          std::vector<Eigen::Vector3d> markers) {
+    const int b = static_cast<int>(names_.size());
+    names_.push_back(name);
+    geometry_.markers_at_rest.push_back(std::move(markers));
+    if (parent >= 0) {
+      geometry_.joints.push_back({parent, b});
+      geometry_.joint_at_rest.push_back(joint);
+    }
+    return b;
+  }
+  // The geometry turned by `world` (the matcher must not care).
+  TreeGeometry Geometry(const Eigen::Quaterniond& world) const {
+    TreeGeometry g = geometry_;
+    for (auto& p : g.joint_at_rest) p = world * p;
+    for (auto& bone : g.markers_at_rest)
+      for (auto& p : bone) p = world * p;
+    g.size_m = 1.7;
+    return g;
+  }
+  const std::vector<std::string>& names() const { return names_; }
+
+ private:
+  std::vector<std::string> names_;
+  TreeGeometry geometry_;
+};
+
+using V = Eigen::Vector3d;
+
+// Legs, arms and head of the actor hung from `pelvis` (legs) and `chest` (arms, head), which may
+// be the same bone.
+void AddLimbs(Actor* a, int pelvis, int chest) {
+  for (const double side : {-1.0, 1.0}) {
+    const std::string s = side < 0 ? "Left" : "Right";
+    const double x = 0.1 * side;
+    const int thigh = a->Add(s + "UpperLeg", pelvis, V(x, 0, 0.9), {V(x + 0.05 * side, 0, 0.7)});
+    const int shank = a->Add(s + "LowerLeg", thigh, V(x, 0, 0.5),
+                             {V(x + 0.05 * side, 0, 0.3), V(x, 0.05, 0.3)});
+    a->Add(s + "Foot", shank, V(x, 0, 0.08), {V(x, 0.15, 0.02), V(x, -0.05, 0.05)});
+    const double sx = 0.2 * side;
+    const int upper = a->Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+    const int lower = a->Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
+                             {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
+    a->Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
+  }
+  a->Add("Head", chest, V(0, 0, 1.52), {V(0.07, 0.05, 1.65), V(-0.07, 0.05, 1.65)});
+}
+
+void ExpectNames(const Actor& a, const TemplateMatch& m) {
+  ASSERT_TRUE(m.matched);
+  ASSERT_EQ(m.names.size(), a.names().size());
+  for (size_t b = 0; b < m.names.size(); ++b) EXPECT_EQ(m.names[b], a.names()[b]) << b;
+}
+
+const Eigen::Quaterniond kYUpFacingAway =
+    Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, V::UnitX())) *
+    Eigen::Quaterniond(Eigen::AngleAxisd(2.5, V::UnitZ()));
+
+TEST(CalibratorTemplate, TrunkInPiecesIsNamedBoneByBone) {
+  Actor a;
+  const int hips = a.Add("Hips", -1, V::Zero(), {V(0.1, 0.08, 1.0), V(-0.1, 0.08, 1.0)});
+  const int chest = a.Add("Chest", hips, V(0, 0, 1.1), {V(0, 0.1, 1.35), V(0, -0.1, 1.4)});
+  AddLimbs(&a, hips, chest);
+  for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), a.Geometry(world));
+    ExpectNames(a, m);
+    EXPECT_EQ(m.root, hips);
+    for (const auto& c : m.covers) EXPECT_TRUE(c.empty());
+  }
+}
+
+// A motion that bends the spine nowhere leaves the pelvis and the chest one rigid bone that the
+// thighs, the upper arms and the head all hang from: named Hips, standing for Spine and Chest.
+TEST(CalibratorTemplate, OneTrunkBoneIsACoarserHumanoid) {
+  Actor a;
+  const int trunk = a.Add("Hips", -1, V::Zero(),
+                          {V(0.1, 0.08, 1.0), V(-0.1, 0.08, 1.0), V(0, 0.1, 1.35), V(0, -0.1, 1.4)});
+  AddLimbs(&a, trunk, trunk);
+  for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), a.Geometry(world));
+    ExpectNames(a, m);
+    EXPECT_EQ(m.root, trunk);
+    ASSERT_EQ(m.covers.size(), a.names().size());
+    EXPECT_EQ(m.covers[trunk], (std::vector<std::string>{"Spine", "Chest"}));
+  }
+}
+
+// A star of limbs is no humanoid when a sixth limb hangs from the trunk: more children than the
+// trunk's chain has branches.
+TEST(CalibratorTemplate, SixLimbsOnOneTrunkAreNotAHumanoid) {
+  Actor a;
+  const int trunk = a.Add("Hips", -1, V::Zero(), {V(0.1, 0.08, 1.0), V(0, 0.1, 1.35)});
+  AddLimbs(&a, trunk, trunk);
+  a.Add("Tail", trunk, V(0, -0.1, 0.9), {V(0, -0.4, 0.8)});
+  const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), a.Geometry({1, 0, 0, 0}));
+  EXPECT_FALSE(m.matched);
+}
+
+}  // namespace
+}  // namespace mocap::calibrator

@@ -12,6 +12,7 @@ add_library(mocap_calibrator STATIC
   skeleton_parameters.cc
   template_matching.cc
   skeleton_calibrator.cc
+  local_joint_frames.cc
   marker_spread.cc
   c3d_input.cc
   calibration_report.cc)

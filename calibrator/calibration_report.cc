@@ -50,6 +50,11 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["joint_cost_mm"] = Mm(s.joint_cost_m);
   j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
   j["rest_frame"] = s.parameters.rest_frame;
+  nlohmann::json local = nlohmann::json::array();
+  for (size_t i = 0; i < s.local_frames.cost_before_m.size(); ++i)
+    local.push_back({{"cost_before_mm", Mm(s.local_frames.cost_before_m[i])},
+                     {"cost_after_mm", Mm(s.local_frames.cost_after_m[i])}});
+  j["joints_in_local_frames"] = local;
   nlohmann::json bones = nlohmann::json::array();
   const auto proto = c.skeleton.ToProto();
   for (size_t i = 0; i < s.parameters.bones.size(); ++i) {

@@ -559,6 +559,8 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   if (grown.root >= 0) keep[grown.root] = 1;
   for (const auto& j : grown.joints) keep[j.bone_b] = 1;
   std::vector<JointEstimate> solved = grown.joints;
+  SolveJointsInLocalFrames(seq, variation.stddev, clustered, options.joints, options.local_frames,
+                           &solved, &sum.local_frames);
   sum.sample_costs = grown.sample_costs;
   for (int b : grown.unattached) {
     std::string markers;

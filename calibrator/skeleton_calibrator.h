@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "calibrator/joint_estimation.h"
+#include "calibrator/local_joint_frames.h"
 #include "calibrator/marker_clustering.h"
 #include "calibrator/marker_labelling.h"
 #include "calibrator/marker_sequence.h"
@@ -33,6 +34,7 @@ struct SkeletonCalibrationOptions {
   MarkerClusteringOptions clustering;
   JointEstimationOptions joints;
   SkeletonParametersOptions parameters;
+  LocalJointFramesOptions local_frames;
   // A joint whose cost on the samples exceeds this is not a joint: the bones on its far side are
   // left out (a ghost track, a loose marker), metres RMS.
   double max_joint_cost_m = 0.025;
@@ -79,6 +81,8 @@ struct SkeletonCalibrationSummary {
   MarkerClusteringSummary clustering;
   SkeletonParametersSummary parameters;
   TemplateMatch naming;
+  // Joints of a not quite rigid bone (one trunk) re-solved in the frame of its piece next to them.
+  LocalJointFramesSummary local_frames;
   // Joint costs of the structure search (sample frames), metres, per tree edge.
   std::vector<double> sample_costs;
   // Mean all-frame joint cost (metres) and mean std of the joint-to-joint distances (metres).

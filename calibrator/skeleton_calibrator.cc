@@ -594,7 +594,9 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
                                      std::to_string(grown.unattached.size()) + " of " +
                                      std::to_string(bone_count) + " bones join it nowhere (" +
-                                     sum.warnings.back() + ")"));
+                                     sum.warnings.back() +
+                                     "); a trial too short or too still to move those bones' "
+                                     "joints gives this: calibrate on one that moves every joint"));
   Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1, and their geometry at the rest frame (step 5 comes first:

@@ -103,7 +103,8 @@ void PrintJointsAtRest(const SkeletonCalibration& c, const std::vector<std::stri
   const int rest = c.summary.parameters.rest_frame;
   for (const auto& j : c.joints) {
     if (rest >= static_cast<int>(j.world.size()) || !IsPresent(j.world[rest])) continue;
-    std::cout << j.parent << "-" << j.bone << " (" << j.cost_m * 1000 << " mm):";
+    std::cout << j.parent << "-" << j.bone << " (" << j.cost_m * 1000 << " mm) at "
+              << (j.world[rest] * 1000).cast<int>().transpose() << ":";
     for (int m = 0; m < static_cast<int>(c.bone_of_marker.size()); ++m) {
       const int b = c.bone_of_marker[m];
       if (b < 0 || m >= static_cast<int>(labels.size())) continue;
@@ -259,12 +260,56 @@ TEST(CalibratorRealLabelled, Cmu0101TrunkIsOneBoneAndTheGhostIsLeftOut) {
   EXPECT_EQ(c->skeleton.marker_count(), 41);
 }
 
-// Not met: 01_01 from the file's labels gives 17 bones with 41 markers (joint cost 3.8 mm; the
-// ghost RBAC-1, 8 frames, is left out as a rare track) and no humanoid. The trunk is one bone now
-// (CLAV C7 STRN T10 RSHO RBAC: a rigid fit of its pieces left 1.6-1.7 times their joints' cost),
-// but the jump moves both legs together: the trunk hangs from the left thigh (that sphere fit
-// costs 9.9 mm on the samples, the pelvis-trunk joint 14.0 mm), LSHO and RFIN are one-marker
-// leaves on the right upper arm and RFHD one on the head.
+// Steps 2-5 of 01_01 from the file's labels: a named humanoid, coarser than 85_12's. The jump
+// barely bends the spine, and the trunk is one bone (Hips, standing for Spine and Chest, warned)
+// that the thighs, the upper arms and the head all hang from; the four one-marker leaves that fit
+// no template bone where they hang (RFIN, LFIN, LSHO, RFHD) go to the bones they are most rigid
+// with (the finger markers to the forearms, LSHO to the left upper arm, RFHD to the head), each
+// warned. Every marker but the ghost RBAC-1 is on the bone of its name; the wrists barely move,
+// so there is no hand bone.
+TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  std::cout << TreeWithLabels(c.value(), file->labels);
+  ASSERT_TRUE(c->summary.naming.matched);
+  EXPECT_EQ(c->skeleton.bone(0).name, "Hips");
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+  bool warned = false;
+  for (const auto& w : c->summary.warnings) warned |= w.find("coarser humanoid") != std::string::npos;
+  EXPECT_TRUE(warned);
+  const std::map<std::string, std::string> bone_of = {
+      {"LFWT", "Hips"}, {"RBWT", "Hips"}, {"C7", "Hips"}, {"STRN", "Hips"}, {"T10", "Hips"},
+      {"LFHD", "Head"}, {"RFHD", "Head"}, {"RBHD", "Head"}, {"LTHI", "LeftUpperLeg"},
+      {"LKNE", "LeftUpperLeg"}, {"RTHI", "RightUpperLeg"}, {"LSHN", "LeftLowerLeg"},
+      {"RANK", "RightLowerLeg"}, {"LTOE", "LeftFoot"}, {"RHEE", "RightFoot"},
+      {"LUPA", "LeftUpperArm"}, {"LELB", "LeftUpperArm"}, {"RUPA", "RightUpperArm"},
+      {"LWRA", "LeftLowerArm"}, {"RWRB", "RightLowerArm"}, {"RFRM", "RightLowerArm"}};
+  for (size_t m = 0; m < file->labels.size(); ++m) {
+    const auto it = bone_of.find(file->labels[m]);
+    if (it == bone_of.end()) continue;
+    ASSERT_GE(c->bone_of_marker[m], 0) << it->first;
+    EXPECT_EQ(c->skeleton.bone(c->bone_of_marker[m]).name, it->second) << it->first;
+  }
+  // The tibias are met (knee-ankle within 5 % of 01.asf); see the test below for the rest.
+  for (const char* bone : {"LeftLowerLeg", "RightLowerLeg"}) {
+    const double expected = Cmu01LongBones().at(bone) / 0.45 * 0.0254;
+    EXPECT_NEAR(BoneLength(c->skeleton, bone), expected, 0.05 * expected) << bone;
+  }
+}
+
+// Not met: the long bones of 01_01 against 01.asf (2026-12-15, from the file's labels and from
+// shuffled clouds alike): tibias 424 and 433 mm (+0.3 %, +2.1 %), femurs 454 and 452 mm (+12 %,
+// +8 %), humeri 357 and 368 mm (+27 %, +24 %), radii not measured (the wrists barely move: no
+// hand bone, so no wrist joint). Against Vicon's own joint centres (01.asf posed by frame 0 of
+// 01_01.amc, ASF y up = C3D z; the ankles agree within 20 mm) the hips are 37-39 mm high, the
+// knees 66-82 mm lateral (the knee hinge's centre 20-24 mm from the lateral knee marker, not
+// mid-knee) and the shoulders about 125 mm medial (a ball joint the arms swing about one axis,
+// left free along it). Those are the joint fits' (joint_estimation), not the structure's or the
+// naming's.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -278,11 +323,28 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ExpectLongBonesMatchTheAsf(c->skeleton);
 }
 
-// Not met: from shuffled clouds 01_01 gives the same 17 bones with all 41 markers (the labelling
-// drops the ghost RBAC-1), joint cost 3.8 mm, and the same tree that does not match the humanoid
-// template (see above), so no bone is named and the lengths cannot be compared with 01.asf (ASF
-// bones run joint to joint: femur hip-knee, tibia knee-ankle, humerus shoulder-elbow, radius
-// elbow-wrist, as BoneLength measures).
+// From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
+// labelling drops the ghost RBAC-1), its trunk one bone.
+TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  EXPECT_TRUE(c->summary.naming.matched);
+  EXPECT_EQ(c->skeleton.bone(0).name, "Hips");
+  EXPECT_EQ(c->skeleton.marker_count(), 41);
+  for (const char* bone : {"Head", "LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg",
+                           "RightLowerLeg", "LeftFoot", "RightFoot", "LeftUpperArm",
+                           "RightUpperArm", "LeftLowerArm", "RightLowerArm"})
+    EXPECT_GE(c->skeleton.FindBone(bone), 0) << bone;
+  const nlohmann::json report = SequenceReport(c.value());
+  EXPECT_EQ(report["template_covers"]["Hips"].size(), 2u) << report["template_covers"].dump();
+}
+
+// Not met: from shuffled clouds, the lengths of the test above (see DISABLED_Cmu0101FromFileLabels
+// for the figures and where the joint centres are off).
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
@@ -292,6 +354,31 @@ TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   PrintSummary(c.value());
   EXPECT_TRUE(c->summary.naming.matched);
   ExpectLongBonesMatchTheAsf(c->skeleton);
+}
+
+// 85_02: 810 frames (6.8 s) of the subject of 85_12 is refused, loudly. The short trial does not
+// move the right leg's joints apart: its bones come out as the pairs RKNE-RSHN, RANK-RHEE and
+// RMT5-RTOE (27 clusters at the noise level, 20 bones after the merges; the recording's one-bone
+// fit is 2.3 mm against 10.6 mm on 85_12), and no joint carries those pairs (the cheapest costs
+// 27.8 mm, the others reach no bone of the tree). A skeleton made anyway (allow_unattached_bones) has the head on a leg's place
+// and the thigh marker RTHI on the chest: no skeleton is better than that one. The refusal says
+// which bones and why, and the summary of the refused steps goes to the report.
+TEST(CalibratorRealLabelled, Cmu8502IsRefusedNamingTheBonesThatJoinNowhere) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_02.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  SkeletonCalibrationSummary refused;
+  Result<SkeletonCalibration> c =
+      CalibrateTrajectories(file->sequence, "85_02.c3d", {}, nullptr, nullptr, &refused);
+  ASSERT_FALSE(c.ok());
+  std::cout << c.status().message() << "\n";
+  for (const auto& w : refused.warnings) std::cout << "warning: " << w << "\n";
+  EXPECT_NE(c.status().message().find("85_02.c3d"), std::string::npos);
+  EXPECT_NE(c.status().message().find("does not fit"), std::string::npos);
+  int nowhere = 0;
+  for (const auto& w : refused.warnings) nowhere += w.find("joins the skeleton nowhere") != std::string::npos;
+  EXPECT_GE(nowhere, 1);
+  EXPECT_GT(refused.clustering.bones, 0);
 }
 
 // Whatever the calibration makes of a real recording, it is never a silent bad skeleton: it

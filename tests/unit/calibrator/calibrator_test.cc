@@ -291,9 +291,10 @@ INSTANTIATE_TEST_SUITE_P(
                       PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
 
-// Not met: in a world with Y up and the actor facing away the tree is right and every joint of
-// the trunk and head within 1.1 mm, but the limbs are named on the wrong side (each Left joint
-// 180 mm (legs) to 380 mm (arms) from the truth's, 32 markers on the mirrored bone).
+// Not met: in a world with Y up and the actor facing away. Measured 2026-12-15 (late): the tree
+// found does not fit the humanoid template at all ("the structure does not fit"), so no bone is
+// named and 45 markers are on a bone of the wrong name; a pair of bones keeps its distances within
+// 0.7 mm std (a joint that barely moved). Earlier the tree was right and the limbs mirrored.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_Bodies, CalibratorPipeline,
     ::testing::Values(

@@ -597,8 +597,9 @@ TEST(CalibratorBadInput, MarkerNeverSeenIsWarned) {
   EXPECT_TRUE(warned);
 }
 
-// Fails today; see the note above the pipeline cases.
-TEST(CalibratorMulti, DISABLED_PicksTheCleanerSequence) {
+// Of a sequence with 4 mm marker noise and a clean one, the clean one is chosen by its score
+// (joint cost and bone-length inconsistency), and the user's choice by index overrides it.
+TEST(CalibratorMulti, PicksTheCleanerSequence) {
   GymOptions noisy;
   noisy.noise_m = 0.004;
   noisy.seed = 9;

@@ -21,7 +21,10 @@ constexpr double kSkipPenalty = 0.1;
 constexpr double kLimbSkipPenalty = 0.6;
 constexpr double kTruncatePenalty = 0.15;
 constexpr double kLengthWeight = 3.0;
-constexpr double kRootDepthPenalty = 0.4;
+// A root below the template's Hips costs this per level: enough to root a full body at its pelvis
+// when the structure allows both, less than truncating a limb, so that an upper body is rooted at
+// its Chest and not at a forearm named Hips whose hand is then a thigh (at 0.4 per level it was).
+constexpr double kRootDepthPenalty = 0.1;
 // Cost of a calibrated bone standing for one more template trunk bone (a trunk calibrated as one
 // bone: Hips standing for Spine and Chest too). More than skipping a bare bone, so that a trunk
 // with a bone of its own for the chest keeps it.

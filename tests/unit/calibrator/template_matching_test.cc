@@ -101,6 +101,32 @@ TEST(CalibratorTemplate, OneTrunkBoneIsACoarserHumanoid) {
   }
 }
 
+// An upper body (no pelvis, no legs): the trunk is the Chest and the root, the head its child.
+TEST(CalibratorTemplate, UpperBodyIsRootedAtTheChest) {
+  Actor a;
+  const int chest = a.Add("Chest", -1, V::Zero(), {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.1, -0.1, 1.2)});
+  for (const double side : {-1.0, 1.0}) {
+    const std::string s = side < 0 ? "Left" : "Right";
+    const double sx = 0.2 * side;
+    const int upper = a.Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+    const int lower = a.Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
+                            {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
+    a.Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
+  }
+  a.Add("Head", chest, V(0, 0, 1.52), {V(0.07, 0.05, 1.65), V(-0.07, 0.05, 1.65)});
+  for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+    TreeGeometry g = a.Geometry(world);
+    g.size_m = 1.8;  // fingertip to fingertip
+    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+    ASSERT_TRUE(m.matched);
+    std::string names;
+    for (const auto& n : m.names) names += n + " ";
+    EXPECT_EQ(m.names[chest], "Chest") << names;
+    EXPECT_EQ(m.names.back(), "Head") << names;
+    EXPECT_EQ(m.root, chest) << names;
+  }
+}
+
 // A star of limbs is no humanoid when a sixth limb hangs from the trunk: more children than the
 // trunk's chain has branches.
 TEST(CalibratorTemplate, SixLimbsOnOneTrunkAreNotAHumanoid) {

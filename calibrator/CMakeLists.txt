@@ -14,6 +14,7 @@ add_library(mocap_calibrator STATIC
   template_matching.cc
   skeleton_calibrator.cc
   track_pieces.cc
+  local_joint_frames.cc
   marker_spread.cc
   c3d_input.cc
   calibration_report.cc)

@@ -50,6 +50,11 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["joint_cost_mm"] = Mm(s.joint_cost_m);
   j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
   j["rest_frame"] = s.parameters.rest_frame;
+  nlohmann::json local = nlohmann::json::array();
+  for (size_t i = 0; i < s.local_frames.cost_before_m.size(); ++i)
+    local.push_back({{"cost_before_mm", Mm(s.local_frames.cost_before_m[i])},
+                     {"cost_after_mm", Mm(s.local_frames.cost_after_m[i])}});
+  j["joints_in_local_frames"] = local;
   nlohmann::json bones = nlohmann::json::array();
   const auto proto = c.skeleton.ToProto();
   for (size_t i = 0; i < s.parameters.bones.size(); ++i) {
@@ -70,6 +75,10 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   j["template_matched"] = s.naming.matched;
   j["template_missing"] = s.naming.missing;
   j["naming_notes"] = s.naming.notes;
+  nlohmann::json covers = nlohmann::json::object();
+  for (size_t b = 0; b < s.naming.covers.size(); ++b)
+    if (!s.naming.covers[b].empty()) covers[s.naming.names[b]] = s.naming.covers[b];
+  j["template_covers"] = covers;
   j["unused_markers"] = s.unused_markers.size();
   j["rare_tracks"] = s.rare_tracks.size();
   j["warnings"] = s.warnings;

@@ -16,3 +16,6 @@ mocap_add_test(NAME calibrator_labelling_real_data_test SOURCES labelling_real_d
 
 mocap_add_test(NAME calibrator_demo_take_test SOURCES calibrator_demo_take_test.cc
   LIBS mocap_calibrator mocap_demo mocap_sim)
+
+mocap_add_test(NAME calibrator_template_test SOURCES template_matching_test.cc
+  LIBS mocap_calibrator)

@@ -50,47 +50,8 @@ DistanceVariation ComputeDistanceVariation(const LabelledSequence& sequence,
   return v;
 }
 
-namespace {
-
-// The rows of `points` in an order that does not depend on the order they came in: by their
-// values sorted (a marker's row of distance variations, sorted, is the same whatever the order of
-// the markers); equal keys keep their order.
-std::vector<int> CanonicalRowOrder(const Eigen::MatrixXd& points) {
-  const int n = static_cast<int>(points.rows());
-  std::vector<std::vector<double>> keys(n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < points.cols(); ++j) keys[i].push_back(points(i, j));
-    std::sort(keys[i].begin(), keys[i].end());
-  }
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return keys[a] < keys[b]; });
-  return order;
-}
-
-std::vector<int> KMeansPlusPlusInOrder(const Eigen::MatrixXd& points, int k, int restarts,
-                                       uint64_t seed, double* inertia);
-
-}  // namespace
-
-// k-means++ draws its seeds by walking the rows in order, so the same markers in another order
-// would give other clusters: the rows are clustered in a canonical order and the labels mapped
-// back.
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
                                 double* inertia) {
-  const std::vector<int> order = CanonicalRowOrder(points);
-  Eigen::MatrixXd sorted(points.rows(), points.cols());
-  for (size_t r = 0; r < order.size(); ++r) sorted.row(r) = points.row(order[r]);
-  const std::vector<int> labels = KMeansPlusPlusInOrder(sorted, k, restarts, seed, inertia);
-  std::vector<int> out(labels.size());
-  for (size_t r = 0; r < order.size(); ++r) out[order[r]] = labels[r];
-  return out;
-}
-
-namespace {
-
-std::vector<int> KMeansPlusPlusInOrder(const Eigen::MatrixXd& points, int k, int restarts,
-                                       uint64_t seed, double* inertia) {
   const int n = static_cast<int>(points.rows());
   std::mt19937_64 rng(seed);
   std::vector<int> best_labels(n, 0), labels(n);
@@ -151,8 +112,6 @@ std::vector<int> KMeansPlusPlusInOrder(const Eigen::MatrixXd& points, int k, int
   if (inertia) *inertia = best;
   return best_labels;
 }
-
-}  // namespace
 
 namespace {
 

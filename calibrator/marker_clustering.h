@@ -114,9 +114,7 @@ double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& m
                      int frames);
 
 // k-means++ (seeding by D^2 sampling, then Lloyd iterations) of the rows of `points`; the best of
-// `restarts` runs by inertia. Returns the cluster of every row. The rows are taken in a canonical
-// order (by their sorted values), so that the same markers in another order give the same
-// clusters.
+// `restarts` runs by inertia. Returns the cluster of every row.
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
                                 double* inertia);
 

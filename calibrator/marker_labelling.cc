@@ -2,7 +2,6 @@
 
 #include "calibrator/fragment_joining.h"
 #include "calibrator/frame_assignment.h"
-#include "calibrator/swap_cutting.h"
 
 #include <algorithm>
 #include <cmath>

@@ -14,6 +14,7 @@ add_library(mocap_tracker STATIC
   sdls_ik.cc
   skeleton_tracker.cc
   reacquisition.cc
+  hidden_chain.cc
   tracker_options.cc)
 target_link_libraries(mocap_tracker PUBLIC mocap_model mocap_base Eigen3::Eigen)
 target_include_directories(mocap_tracker PUBLIC ${CMAKE_SOURCE_DIR})

@@ -292,10 +292,12 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
   // Two points of a bone (a shank, or a forearm with one marker hidden) pose it but for a turn
   // about their line; the inverse kinematics of a one-bone gap (the thigh, the upper arm) pins
   // that down and says whether the pair can be there at all, so a pair is taken when the chain
-  // reaches it to within a distance's accuracy. A longer gap (a hidden trunk) has the freedom to
-  // reach any ghost pair.
-  search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses,
-                a.ik_chain.size() <= 2 ? 2 : 3, &reach_hypotheses);
+  // reaches it to within a distance's accuracy. A longer gap (a hidden trunk, a whole arm) has
+  // the freedom to
+  // reach any ghost pair: three markers there, or a pair that stays (hidden_chain.cc).
+  const bool long_gap = a.ik_chain.size() > 2;
+  search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses, 2,
+                &reach_hypotheses);
   std::sort(reach_hypotheses.begin(), reach_hypotheses.end(), [](const Hypothesis& x, const Hypothesis& y) {
     return x.count != y.count ? x.count > y.count : x.score > y.score;
   });
@@ -303,29 +305,14 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
     if (h.count < 2 || (h.full_pose && (h.pose.translation() - origin).norm() >
                                            reach_m + options.joint_tolerance_m))
       continue;
-    a.ik_markers.clear();
-    a.ik_targets.clear();
-    for (int i = 0; i < n; ++i)
-      if (h.point[i] >= 0) {
-        a.ik_markers.push_back(def.markers[i]);
-        a.ik_targets.push_back(cloud.point(h.point[i]));
-      }
-    std::copy(a.params.begin(), a.params.end(), a.trial.begin());
-    const IkSummary ik = SolveChainSdls(a.model, a.ik_chain, bone, a.ik_markers, a.ik_targets,
-                                        options.ik_iterations, a.trial);
-    if (ik.final_rms_m > (h.count >= 3 ? options.reject_radius_m
-                                       : options.epsilon_sigmas * a.model.bone_sigma[bone]))
+    if (long_gap && h.count < 3) continue;
+    if (!ReachChainIk(a, bone, h, h.count >= 3 ? options.reject_radius_m
+                                               : options.epsilon_sigmas * a.model.bone_sigma[bone]))
       continue;
-    std::copy(a.trial.begin(), a.trial.end(), a.params.begin());
-    model::ForwardKinematics(s, a.params.data(), a.bones.data());
-    for (int i = 0; i < n; ++i)
-      if (h.point[i] >= 0) {
-        a.marker_point[def.markers[i]] = h.point[i];
-        cloud.Claim(h.point[i], actor_index, def.markers[i]);
-      }
+    TakeReachHypothesis(a, actor_index, bone, h);
     return true;
   }
-  return false;
+  return long_gap && ConfirmHiddenChainPairs(a, actor_index, bone, origin, reach_m);
 }
 
 // The root has no parent to hang from; its markers are sought about the joint centre of a child

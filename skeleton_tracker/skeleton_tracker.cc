@@ -691,6 +691,7 @@ Result<std::unique_ptr<SkeletonTracker>> SkeletonTracker::Create(
     a.bone_seen.assign(s.bone_count(), 0);
     a.chain_seen.assign(s.bone_count(), 0);
     a.posed.assign(s.bone_count(), 0);
+    a.effector_candidates.assign(s.bone_count(), EffectorCandidates{});
     a.calibrated_offsets.resize(s.marker_count());
     for (int m = 0; m < s.marker_count(); ++m) a.calibrated_offsets[m] = s.marker(m).offset;
     a.table_offsets = a.calibrated_offsets;
@@ -716,6 +717,7 @@ void SkeletonTracker::Reset() {
     std::fill(a.unseen_frames.begin(), a.unseen_frames.end(), 0);
     std::fill(a.chain_unseen_frames.begin(), a.chain_unseen_frames.end(), 0);
     for (auto& s : a.smoothers) s.Reset();
+    std::fill(a.effector_candidates.begin(), a.effector_candidates.end(), EffectorCandidates{});
   }
 }
 
@@ -745,6 +747,7 @@ void SizeOutput(const std::vector<ActorState>& actors, size_t points, TrackedFra
 Status SkeletonTracker::Track(std::span<const Eigen::Vector3d> points, TrackedFrame* out) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
+  ++m.frame_index;
   m.summary = {};
   SizeOutput(m.actors, points.size(), out);
   const Status status = m.cloud.Set(points, m.options.max_points, m.options.max_coordinate_m);

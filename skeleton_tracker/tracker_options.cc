@@ -47,6 +47,7 @@ Status TrackerOptions::Validate() const {
            Range("spread_unambiguous", spread_unambiguous, 0, 100),
            Range("offset_adaptation_rate", offset_adaptation_rate, 0, 1),
            Range("max_offset_drift_m", max_offset_drift_m, 0, 0.5),
+           Range("hidden_chain_confirm_frames", hidden_chain_confirm_frames, 1, 1000),
        })
     if (!s.ok()) return s;
   return Status::Ok();

@@ -103,6 +103,12 @@ struct TrackerOptions {
   // a measured spread (MarkerDef::spread_m = 0) keep their offsets.
   double offset_adaptation_rate = 0.01;
   double max_offset_drift_m = 0.03;
+  // An effector with too few markers to pose itself (a hand's pair) seen below two hidden bones
+  // or more (the arm hidden since the first frame) is placed by inverse kinematics of the hidden
+  // chain, which reaches almost any pair within the chain's reach; so its pair is taken only
+  // once it was found, each point within gate_m of where it was, in this many consecutive frames
+  // (ghosts do not stay; the hand does).
+  int hidden_chain_confirm_frames = 3;
   // Distance tables; their sigma_m is set from sigma_m above, fit_rms_sigmas from spread_sigma.
   model::MarkerDistanceTableOptions tables;
 

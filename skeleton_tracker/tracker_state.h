@@ -27,6 +27,19 @@ struct LabelCandidate {
   int point;
 };
 
+// The pairs an effector below a long hidden chain was found as in one frame, and for how many
+// consecutive frames each has been found (TrackerOptions::hidden_chain_confirm_frames).
+inline constexpr int kMaxEffectorCandidates = 6;
+struct EffectorCandidates {
+  int64_t frame = -2;  // the frame they were found in
+  int count = 0;
+  // Per candidate: the reach hypothesis it came from, its frames so far, and per marker slot of
+  // the bone whether it was matched and where.
+  std::array<int, kMaxEffectorCandidates> hypothesis{}, frames{};
+  std::array<std::array<uint8_t, kMaxBoneMarkers>, kMaxEffectorCandidates> seen{};
+  std::array<std::array<Eigen::Vector3d, kMaxBoneMarkers>, kMaxEffectorCandidates> where{};
+};
+
 struct ActorState {
   ActorModel model;
   std::vector<model::DoubleExponentialSmoother<double>> smoothers;
@@ -54,6 +67,7 @@ struct ActorState {
   std::vector<int> ik_chain, ik_markers;
   std::vector<Eigen::Vector3d> ik_targets;
   std::vector<uint8_t> posed;        // per bone, re-acquisition: its pose is known this frame
+  std::vector<EffectorCandidates> effector_candidates;  // per bone
   // Offset adaptation (TrackerOptions::offset_adaptation_rate): per model marker the calibrated
   // offset and the one the bone's distance table was last built with; per bone the range
   // tolerance across its joint before any drift.
@@ -93,7 +107,9 @@ struct SkeletonTracker::Impl {
   ReachScratch reach;
   std::vector<int> reach_pool;
   std::vector<Hypothesis> reach_hypotheses;
+  EffectorCandidates effector_scratch;
   TrackerSummary summary;
+  int64_t frame_index = 0;  // frames tracked so far
 
   void Predict(ActorState& a);
   double Gate(const ActorState& a, int bone) const;
@@ -118,6 +134,16 @@ struct SkeletonTracker::Impl {
                  const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& joint);
   bool ReachRoot(ActorState& a, int actor_index);
   bool ReachChain(ActorState& a, int actor_index, int bone);
+  // hidden_chain.cc: an effector's pair below a long hidden chain, taken once it stays.
+  bool WithinChainReach(const ActorState& a, int bone, const Hypothesis& h,
+                        const Eigen::Vector3d& origin, double reach_m) const;
+  // Inverse kinematics of a.ik_chain from a.params into a.trial towards h's points; true when
+  // the effector's markers end within max_rms_m of them.
+  bool ReachChainIk(ActorState& a, int bone, const Hypothesis& h, double max_rms_m);
+  // Takes a.trial as the pose and labels h's points.
+  void TakeReachHypothesis(ActorState& a, int actor_index, int bone, const Hypothesis& h);
+  bool ConfirmHiddenChainPairs(ActorState& a, int actor_index, int bone,
+                               const Eigen::Vector3d& origin, double reach_m);
   void ReachSearchSlots(ActorState& a, int bone, const Eigen::Vector3d& joint, int depth,
                         int chosen);
   double ReachScore(ActorState& a, int bone, const Eigen::Vector3d& joint, int chosen);

@@ -246,13 +246,12 @@ void Accumulate(const SyntheticFrame& f, const TrackedFrame& out, Score* s) {
   }
 }
 
-// Not met yet: 99.78 % of present markers labelled right (none wrong; measured again late on
-// 2026-12-15) against the 99.9 % asked; ghosts and joint error meet their goals. 103 of the 105
-// misses are the first actor's left hand in frames 0-59: its arm is hidden from the first frame,
-// so the hand's two markers hang below a two-bone gap, and pairs are re-acquired only below a
-// one-bone gap (a longer chain reaches any ghost pair). Kept, disabled, as the open requirement
-// of the skeleton-tracking issue; run with --gtest_also_run_disabled_tests.
-TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
+// Met: 99.988 % of present markers labelled right, none wrong, 99.875 % of ghosts unlabelled,
+// joint error 0.54 mm (2026-12-15; before, 99.78 % and 3.0 mm: 103 of the 105 misses were the
+// first actor's left hand in frames 0-59, whose arm is hidden from the first frame, and which is
+// now placed by inverse kinematics of the hidden arm once its pair stays, see
+// HandAloneBelowAnArmHiddenFromTheStart).
+TEST(TrackerTracking, LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
   const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3),
                                                   MakeTestSkeleton("short", 0.9, 4)};
   Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create(skeletons);
@@ -291,9 +290,83 @@ TEST(TrackerTracking, DISABLED_LabelsTwoActorsThroughNoiseGhostsAndOcclusion) {
     }
   }
   const double correct = double(score.correct) / score.present;
+  std::printf("two actors: %lld present, labelled right %.5f (%lld wrong), ghosts unlabelled %.5f, "
+              "joint error %.2f mm\n",
+              (long long)score.present, correct, (long long)score.wrong,
+              double(score.ghosts_unlabelled) / score.ghosts, 1000 * joint_error / joint_samples);
   EXPECT_GE(correct, 0.999) << score.wrong << " wrong of " << score.present;
   EXPECT_GE(double(score.ghosts_unlabelled) / score.ghosts, 0.99);
   EXPECT_LE(joint_error / joint_samples, 0.005);
+}
+
+// A hand whose arm is hidden from the first frame has no pose to come from: its pair is found by
+// the hand's distance table within the arm's reach of the shoulder and placed by inverse
+// kinematics of the hidden arm, which reaches almost any pair. The hand (hidden as well for the
+// first quarter second, then seen) is taken once its pair stays
+// (TrackerOptions::hidden_chain_confirm_frames); a pair of ghosts exactly a hand's marker
+// distance apart, within reach but new in every frame, never is. Without the confirmation (one
+// frame) the ghost pairs are taken while the hand is hidden, so the test can tell. Counted are
+// ghosts taken for the hand; measured besides (2026-12-15): one ghost in these 60 frames went to
+// a marker of the hidden forearm in the label pass, 2 cm from where the inverse kinematics put
+// it (an elbow placed by a hand alone is a guess; that pass takes it as it would a prediction).
+int HandAloneBelowAHiddenArm(int confirm_frames, int* hand_right, int* hand_present) {
+  const std::vector<model::Skeleton> skeletons = {MakeTestSkeleton("tall", 1.0, 3)};
+  const model::Skeleton& s = skeletons[0];
+  TrackerOptions options;
+  options.hidden_chain_confirm_frames = confirm_frames;
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create(skeletons, options);
+  EXPECT_TRUE(tracker.ok());
+  if (!tracker.ok()) return -1;
+  const int hand = s.FindBone("LeftHand"), upper = s.FindBone("LeftUpperArm"),
+            lower = s.FindBone("LeftLowerArm");
+  const double pair = (s.marker(s.bone(hand).markers[0]).offset - s.marker(s.bone(hand).markers[1]).offset).norm();
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> n(0, 0.0005);
+  std::uniform_real_distribution<double> u(-1, 1);
+  TrackedFrame out;
+  int ghosts_labelled = 0;
+  *hand_right = *hand_present = 0;
+  for (int frame = 0; frame < 60; ++frame) {
+    const std::vector<double> params = TestPose(s, frame / 120.0);
+    const auto markers = TestMarkers(s, params);
+    std::vector<Eigen::Vector3d> points;
+    std::vector<int> truth;
+    for (int m = 0; m < s.marker_count(); ++m) {
+      const int b = s.marker(m).bone;
+      if (b == upper || b == lower || (b == hand && frame < 30)) continue;
+      points.push_back(markers[m] + Eigen::Vector3d(n(rng), n(rng), n(rng)));
+      truth.push_back(m);
+    }
+    // The ghost pair: 10-30 cm from the hand, within the arm's reach.
+    std::vector<Eigen::Isometry3d> bones;
+    model::ForwardKinematics(s, params, &bones);
+    Eigen::Vector3d dir(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d g = bones[hand].translation() + dir.normalized() * (0.1 + 0.1 * (1 + u(rng)));
+    Eigen::Vector3d e(u(rng), u(rng), u(rng));
+    points.push_back(g);
+    points.push_back(g + e.normalized() * pair);
+    truth.push_back(-1);
+    truth.push_back(-1);
+    EXPECT_TRUE(tracker.value()->Track(points, &out).ok());
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (truth[i] < 0) {
+        ghosts_labelled += out.point_actor[i] >= 0 && s.marker(out.point_marker[i]).bone == hand;
+      } else if (s.marker(truth[i]).bone == hand) {
+        ++*hand_present;
+        *hand_right += out.point_actor[i] == 0 && out.point_marker[i] == truth[i];
+      }
+    }
+  }
+  return ghosts_labelled;
+}
+
+TEST(TrackerTracking, HandAloneBelowAnArmHiddenFromTheStart) {
+  int right = 0, present = 0;
+  EXPECT_EQ(HandAloneBelowAHiddenArm(3, &right, &present), 0);
+  EXPECT_GE(right, present - 2 * 3) << "the hand is labelled once its pair stayed three frames";
+  int right_unconfirmed = 0;
+  EXPECT_GT(HandAloneBelowAHiddenArm(1, &right_unconfirmed, &present), 0)
+      << "taken in the first frame found, a ghost pair within reach passes as a hand";
 }
 
 // The hot path: once every buffer has met a frame as large, a frame allocates nothing, whether

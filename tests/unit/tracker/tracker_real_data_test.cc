@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -45,15 +47,27 @@ struct Agreement {
   double rate() const { return present > 0 ? double(agree) / present : 0; }
 };
 
+// The tracker's options; TRACKER_SPREAD_UNAMBIGUOUS=X sets spread_unambiguous, to measure how
+// a figure depends on it (TRACKER_BREAKDOWN=1 and TRACKER_FRAMES=1 print the misses per label
+// and per frame).
+TrackerOptions Options() {
+  TrackerOptions options;
+  if (const char* v = std::getenv("TRACKER_SPREAD_UNAMBIGUOUS")) options.spread_unambiguous = std::atof(v);
+  return options;
+}
+
 Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std::string>& label_of,
                           const formats::C3dFile& trial_c3d) {
   Agreement a;
-  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton});
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton}, Options());
   EXPECT_TRUE(tracker.ok()) << tracker.status().message();
   if (!tracker.ok()) return a;
   std::set<std::string> modelled(label_of.begin(), label_of.end());
   modelled.erase("");
   const Frames trial = testing::ShuffleFrames(trial_c3d, 2);
+  const bool breakdown = std::getenv("TRACKER_BREAKDOWN") != nullptr;
+  std::map<std::string, std::array<int, 3>> per_label;
+  std::map<std::string, std::map<std::string, int>> taken_as;
   TrackedFrame out;
   for (size_t k = 0; k < trial.points.size(); ++k) {
     const Status tracked = tracker.value()->Track(trial.points[k], &out);
@@ -70,8 +84,34 @@ Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std
         continue;
       }
       a.agree += !truth.empty() && label_of[out.point_marker[i]] == truth;
+      if (breakdown && label_of[out.point_marker[i]] != truth) {
+        ++per_label[truth][2];
+        ++taken_as[truth][label_of[out.point_marker[i]]];
+      }
     }
+    if (std::getenv("TRACKER_FRAMES")) {
+      std::printf("frame %zu:", k);
+      for (size_t i = 0; i < trial.points[k].size(); ++i)
+        if (out.point_actor[i] != 0 || label_of[out.point_marker[i]] != trial_c3d.labels[trial.slot[k][i]])
+          std::printf(" %s%s", trial_c3d.labels[trial.slot[k][i]].c_str(),
+                      out.point_actor[i] != 0 ? "" : ("=" + label_of[out.point_marker[i]]).c_str());
+      std::printf("\n");
+    }
+    if (breakdown)
+      for (size_t i = 0; i < trial.points[k].size(); ++i) {
+        auto& c = per_label[trial_c3d.labels[trial.slot[k][i]]];
+        ++c[0];
+        c[1] += out.point_actor[i] != 0;
+      }
   }
+  // TRACKER_BREAKDOWN=1: per file label, its samples, how many were left unlabelled and how many
+  // labelled as another marker.
+  for (const auto& [label, c] : per_label)
+    if (c[1] + c[2] > 0) {
+      std::printf("  %-12s %6d present %6d unlabelled %6d wrong", label.c_str(), c[0], c[1], c[2]);
+      for (const auto& [as, n] : taken_as[label]) std::printf(" (%d as %s)", n, as.empty() ? "-" : as.c_str());
+      std::printf("\n");
+    }
   return a;
 }
 
@@ -81,12 +121,21 @@ Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std
 // bone (LSHO on the shoulder blade, 5-7 cm from its offset as the arm rises) take an
 // unambiguous point: 85_02's labels agree 0.99416 (134 of 33210 points unlabelled, 810 of 810
 // frames tracked; 2026-12-15; before, 0.802 with 6377 unlabelled). Without the spreads 0.921,
-// without the offset adaptation 0.899, without unambiguous points 0.980 (measured at 0.99566,
-// before a single marker on its bone was held to its joint sphere). The figure is sensitive to
-// the unambiguous-point radius (7 spreads: 0.992; 10: 0.973; the own-labels test below 0.978
-// and 0.973), which was chosen on this pair. No third trial of subject 85 is stored and 85_02 is
-// too short to calibrate from; a skeleton from 85_12's first 4000 frames (which the calibrator
-// cannot name as a humanoid) tracks its last 499 at 0.903 (0.800 with the fixed tolerances).
+// without the offset adaptation 0.899.
+// Not independent of this file: the unambiguous-point radius (spread_unambiguous, 8 spreads)
+// was chosen on it, and the figure is no smooth function of it (measured 2026-12-15 with
+// TRACKER_SPREAD_UNAMBIGUOUS: 4 or less, i.e. off: 0.976; 6: 0.991; 7: 0.992; 8: 0.994; 10:
+// 0.971; 12: 0.996). At 10 one event decides it: at frame 670 the forearm's LWRB takes the
+// single-marker hand's LFIN point and the left arm stays lost to the end (140 frames,
+// TRACKER_FRAMES=1 lists every frame's misses). On the data not used to choose it the factor
+// barely matters: 01_01's second half 0.9201 to 0.9210 for every factor from 0 to 12, 85_12's
+// last 499 frames 0.881 to 0.917 with no trend (8: 0.908); their losses are the skeletons' (see
+// the disabled tests below), not this rule's. A chi test on the spread (3 degrees of freedom,
+// the spread as the RMS of a Gaussian) would take no point beyond 2.3 spreads at a 1e-3
+// false-reject rate, inside the label radius (4 spreads): it switches the rule off, 0.976 here.
+// 8 spreads is what Markov's inequality gives, whatever the distribution, for at most 1/64 of a
+// marker's samples beyond it; that names the radius but does not make the figure less
+// sensitive to it.
 TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
@@ -106,7 +155,7 @@ TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   skeleton.set_name("subject85");
 
   // Model marker -> file label, by majority over the calibration trial.
-  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton});
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton}, Options());
   ASSERT_TRUE(tracker.ok()) << tracker.status().message();
   std::vector<std::map<int, int>> votes(skeleton.marker_count());
   TrackedFrame out;
@@ -133,46 +182,167 @@ TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   EXPECT_GE(a.rate(), 0.99);
 }
 
-// The tracker's side alone: the skeleton is calibrated from 85_12's own labels (steps 2-5 of the
-// calibrator on the file's trajectories, no labelling), so every model marker is known to be one
-// file label; then 85_02 is tracked from shuffled points and its labels compared. Met: labels
-// agree 0.99416 (134 points unlabelled; 2026-12-15; before the per-bone tolerances 0.777).
+// A skeleton calibrated from a file's own labels (steps 2-5 of the calibrator on the file's
+// trajectories, no labelling), with the file label each model marker stands for. Labels seen in
+// fewer than a tenth of the frames (a ghost track such as 01_01's RBAC-1) are left out.
+struct OwnLabelSkeleton {
+  model::Skeleton skeleton;
+  std::vector<std::string> label_of;
+};
+
+Result<OwnLabelSkeleton> SkeletonFromOwnLabels(const formats::C3dFile& c3d, const std::string& source) {
+  calibrator::LabelledSequence trajectories;
+  trajectories.rate_hz = c3d.point_rate_hz;
+  trajectories.frame_count = c3d.frame_count;
+  std::vector<int> slot_of;
+  for (int i = 0; i < c3d.point_count; ++i) {
+    int valid = 0;
+    for (int k = 0; k < c3d.frame_count; ++k) valid += c3d.IsValid(k, i);
+    if (10 * valid < c3d.frame_count) continue;
+    slot_of.push_back(i);
+    trajectories.positions.emplace_back(c3d.frame_count, calibrator::MissingPoint());
+    for (int k = 0; k < c3d.frame_count; ++k)
+      if (c3d.IsValid(k, i)) trajectories.positions.back()[k] = c3d.PositionMetres(k, i);
+  }
+  Result<calibrator::SkeletonCalibration> calibrated = calibrator::CalibrateTrajectories(
+      std::move(trajectories), source, calibrator::SkeletonCalibrationOptions{});
+  if (!calibrated.ok()) return calibrated.status();
+  OwnLabelSkeleton out{calibrated->skeleton, {}};
+  out.skeleton.set_name("subject");
+  out.label_of.resize(out.skeleton.marker_count());
+  for (size_t i = 0; i < calibrated->model_marker_of.size(); ++i)
+    if (const int m = out.skeleton.FindMarker(calibrated->model_marker_of[i]); m >= 0)
+      out.label_of[m] = c3d.labels[slot_of[i]];
+  return out;
+}
+
+// A skeleton calibrated from a file's shuffled clouds (labelling included), its model markers
+// mapped to file labels by majority over the same file as tracked.
+Result<OwnLabelSkeleton> SkeletonFromClouds(const formats::C3dFile& c3d, const std::string& source) {
+  const Frames frames = testing::ShuffleFrames(c3d, 1);
+  calibrator::PointCloudSequence clouds;
+  clouds.source = source;
+  clouds.rate_hz = c3d.point_rate_hz;
+  clouds.frames = frames.points;
+  Result<calibrator::SkeletonCalibration> calibrated =
+      calibrator::CalibrateSkeleton(clouds, calibrator::SkeletonCalibrationOptions{});
+  if (!calibrated.ok()) return calibrated.status();
+  OwnLabelSkeleton out{calibrated->skeleton, {}};
+  out.skeleton.set_name("subject");
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({out.skeleton}, Options());
+  if (!tracker.ok()) return tracker.status();
+  std::vector<std::map<int, int>> votes(out.skeleton.marker_count());
+  TrackedFrame tracked;
+  for (size_t k = 0; k < frames.points.size(); ++k) {
+    if (Status st = tracker.value()->Track(frames.points[k], &tracked); !st.ok()) return st;
+    for (size_t i = 0; i < frames.points[k].size(); ++i)
+      if (tracked.point_actor[i] == 0) ++votes[tracked.point_marker[i]][frames.slot[k][i]];
+  }
+  out.label_of.resize(out.skeleton.marker_count());
+  for (int m = 0; m < out.skeleton.marker_count(); ++m) {
+    int best = 0;
+    for (const auto& [slot, n] : votes[m])
+      if (n > best) best = n, out.label_of[m] = c3d.labels[slot];
+  }
+  return out;
+}
+
+// Frames [first, first + count) of a file, every other field as it is.
+formats::C3dFile FrameRange(const formats::C3dFile& c3d, int first, int count) {
+  formats::C3dFile out = c3d;
+  out.frame_count = count;
+  out.points.assign(c3d.points.begin() + static_cast<size_t>(first) * c3d.point_count,
+                    c3d.points.begin() + static_cast<size_t>(first + count) * c3d.point_count);
+  return out;
+}
+
+void Print(const char* what, const OwnLabelSkeleton& s, const Agreement& a) {
+  std::printf("%s: %d bones, %d markers; labels agree %.5f (%lld of %lld present, %lld of a "
+              "modelled label, %lld unlabelled), tracked %lld frames\n",
+              what, s.skeleton.bone_count(), s.skeleton.marker_count(), a.rate(), (long long)a.agree,
+              (long long)a.present, (long long)a.modelled, (long long)a.unlabelled,
+              (long long)a.tracked);
+}
+
+// The tracker's side alone: the skeleton is calibrated from 85_12's own labels, so every model
+// marker is known to be one file label; then 85_02 is tracked from shuffled points and its
+// labels compared. Met: labels agree 0.99416 (134 points unlabelled; 2026-12-15; before the
+// per-bone tolerances 0.777).
 TEST(TrackerRealData, TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
   Result<Subject85> files = ReadSubject85(calibration_path, trial_path);
   ASSERT_TRUE(files.ok()) << files.status().message();
-  const formats::C3dFile& calibration_c3d = files->calibration;
-
-  calibrator::LabelledSequence trajectories;
-  trajectories.rate_hz = calibration_c3d.point_rate_hz;
-  trajectories.frame_count = calibration_c3d.frame_count;
-  trajectories.positions.assign(calibration_c3d.point_count,
-                                std::vector<Eigen::Vector3d>(calibration_c3d.frame_count,
-                                                             calibrator::MissingPoint()));
-  for (int k = 0; k < calibration_c3d.frame_count; ++k)
-    for (int i = 0; i < calibration_c3d.point_count; ++i)
-      if (calibration_c3d.IsValid(k, i))
-        trajectories.positions[i][k] = calibration_c3d.PositionMetres(k, i);
-  Result<calibrator::SkeletonCalibration> calibrated = calibrator::CalibrateTrajectories(
-      std::move(trajectories), "85_12.c3d", calibrator::SkeletonCalibrationOptions{});
-  ASSERT_TRUE(calibrated.ok()) << calibrated.status().message();
-  model::Skeleton skeleton = calibrated->skeleton;
-  skeleton.set_name("subject85");
-  // Model marker -> file label, from the calibration itself.
-  std::vector<std::string> label_of(skeleton.marker_count());
-  for (size_t i = 0; i < calibrated->model_marker_of.size(); ++i)
-    if (const int m = skeleton.FindMarker(calibrated->model_marker_of[i]); m >= 0)
-      label_of[m] = calibration_c3d.labels[i];
-
-  const Agreement a = TrackAndCompare(skeleton, label_of, files->trial);
-  std::printf("85_02 with a skeleton from 85_12's own labels: %d bones, %d markers; labels agree "
-              "%.5f (%lld of %lld present, %lld of a modelled label, %lld unlabelled), tracked "
-              "%lld frames\n",
-              skeleton.bone_count(), skeleton.marker_count(), a.rate(), (long long)a.agree,
-              (long long)a.present, (long long)a.modelled, (long long)a.unlabelled,
-              (long long)a.tracked);
+  Result<OwnLabelSkeleton> skeleton = SkeletonFromOwnLabels(files->calibration, "85_12.c3d");
+  ASSERT_TRUE(skeleton.ok()) << skeleton.status().message();
+  const Agreement a = TrackAndCompare(skeleton->skeleton, skeleton->label_of, files->trial);
+  Print("85_02 with a skeleton from 85_12's own labels", *skeleton, a);
   EXPECT_GE(a.rate(), 0.99);
+}
+
+// The other direction: a skeleton from 85_02's own labels (810 frames, 6.75 s) tracks 85_12.
+// Not met: the calibrator refuses 85_02's tree ("3 of 20 bones join it nowhere: a bone of 2
+// markers ... no bone of the tree can carry it"; 2026-12-15), so nothing is tracked. The
+// calibrator's open requirement, kept here to measure the tracker once it has a skeleton.
+TEST(TrackerRealData, DISABLED_TracksCmu85_12WithASkeletonFromCmu85_02sOwnLabels) {
+  MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
+  MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
+  Result<Subject85> files = ReadSubject85(calibration_path, trial_path);
+  ASSERT_TRUE(files.ok()) << files.status().message();
+  Result<OwnLabelSkeleton> skeleton = SkeletonFromOwnLabels(files->trial, "85_02.c3d");
+  ASSERT_TRUE(skeleton.ok()) << skeleton.status().message();
+  const Agreement a = TrackAndCompare(skeleton->skeleton, skeleton->label_of, files->calibration);
+  Print("85_12 with a skeleton from 85_02's own labels", *skeleton, a);
+  EXPECT_GE(a.rate(), 0.99);
+}
+
+// One trial split in two: a skeleton from its first `half` frames (own labels, or the shuffled
+// clouds through the whole calibrator) tracks the rest. TRACKER_BREAKDOWN=1 lists the misses per
+// file label and the skeleton's bones with each marker's spread.
+Agreement SplitTrial(const formats::C3dFile& c3d, int half, const char* what, bool from_clouds = false) {
+  Result<OwnLabelSkeleton> skeleton = from_clouds ? SkeletonFromClouds(FrameRange(c3d, 0, half), what)
+                                                  : SkeletonFromOwnLabels(FrameRange(c3d, 0, half), what);
+  EXPECT_TRUE(skeleton.ok()) << skeleton.status().message();
+  if (!skeleton.ok()) return {};
+  const Agreement a =
+      TrackAndCompare(skeleton->skeleton, skeleton->label_of, FrameRange(c3d, half, c3d.frame_count - half));
+  Print(what, *skeleton, a);
+  if (std::getenv("TRACKER_BREAKDOWN"))
+    for (const model::BoneDef& bone : skeleton->skeleton.bones()) {
+      std::printf("  bone %-16s parent %2d:", bone.name.c_str(), bone.parent);
+      for (int m : bone.markers)
+        std::printf(" %s(%.0f mm)", skeleton->label_of[m].c_str(), 1000 * skeleton->skeleton.marker(m).spread_m);
+      std::printf("\n");
+    }
+  return a;
+}
+
+// Not met: 0.908 (1757 of 20459 samples unlabelled; 2026-12-15). From its first 4000 frames'
+// clouds the calibrator builds a tree that is no humanoid (17 bones: the trunk's four markers
+// hang from the left thigh through a RBAC-RSHO bone, the right thigh is RTHI alone), and the
+// right leg below that one-marker thigh (RKNE, RSHN, the foot) is unlabelled in 167 to 203 of
+// the 499 frames per marker: most of the misses. From the own labels of its first 4000 frames,
+// or of its first half, the calibrator refuses the tree ("a bone of 4 markers joins the
+// skeleton nowhere").
+TEST(TrackerRealData, DISABLED_TracksTheLastFramesOfCmu85_12FromItsFirst) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<formats::C3dFile> c3d = formats::ReadC3d(path);
+  ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+  EXPECT_GE(SplitTrial(*c3d, 4000, "85_12's last 499 frames from its first 4000", true).rate(), 0.99);
+}
+
+// Not met: 0.920 (3335 of 56386 samples unlabelled, 1376 of 1376 frames tracked; 2026-12-15).
+// Nearly all of the misses are the trunk: from the first half's own labels the calibrator makes
+// a 22-bone tree rooted at the left thigh in which C7, STRN, T10 and CLAV are one-marker bones
+// hanging from the right upper arm and a shank, so C7 and STRN are never labelled (1376 each),
+// CLAV is labelled as the model's C7 (1022) and T10 as STRN (148); every bone of two markers or
+// more is labelled right in over 98 % of its samples. The gap is the calibrator's tree on a
+// jumping trial, not the tracker's.
+TEST(TrackerRealData, DISABLED_TracksTheSecondHalfOfCmu01_01FromItsFirst) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<formats::C3dFile> c3d = formats::ReadC3d(path);
+  ASSERT_TRUE(c3d.ok()) << c3d.status().message();
+  EXPECT_GE(SplitTrial(*c3d, c3d->frame_count / 2, "01_01's second half from its first").rate(), 0.99);
 }
 
 }  // namespace

@@ -126,8 +126,9 @@ Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std
 // was chosen on it, and the figure is no smooth function of it (measured 2026-12-15 with
 // TRACKER_SPREAD_UNAMBIGUOUS: 4 or less, i.e. off: 0.976; 6: 0.991; 7: 0.992; 8: 0.994; 10:
 // 0.971; 12: 0.996). At 10 one event decides it: at frame 670 the forearm's LWRB takes the
-// single-marker hand's LFIN point and the left arm stays lost to the end (140 frames,
-// TRACKER_FRAMES=1 lists every frame's misses). On the data not used to choose it the factor
+// single-marker hand's LFIN point, and from frame 682 the whole left arm but LSHO is unlabelled
+// to the end while all of it is in view (TRACKER_FRAMES=1 lists every frame's misses): a limb
+// in full view that re-acquisition never takes back. On the data not used to choose it the factor
 // barely matters: 01_01's second half 0.9201 to 0.9210 for every factor from 0 to 12, 85_12's
 // last 499 frames 0.881 to 0.917 with no trend (8: 0.908); their losses are the skeletons' (see
 // the disabled tests below), not this rule's. A chi test on the spread (3 degrees of freedom,

@@ -28,8 +28,7 @@ void ActorModel::SetTolerances(const model::Skeleton& skeleton, const TrackerOpt
     const double spread = skeleton.marker(k).spread_m;
     label_radius[k] = std::max(options.label_radius_m, options.spread_label * spread);
     unambiguous_radius[k] = options.spread_unambiguous * spread;
-    reject_radius[k] = std::max({options.reject_radius_m, options.spread_reject * spread,
-                                 unambiguous_radius[k]});
+    reject_radius[k] = std::max(options.reject_radius_m, options.spread_reject * spread);
     widest_label_radius = std::max(widest_label_radius, label_radius[k]);
     sum2 += spread * spread;
   }

@@ -342,6 +342,40 @@ bool SkeletonTracker::Impl::ReachRoot(ActorState& a, int actor_index) {
   return false;
 }
 
+// A bone of three markers or more with one labelled (a shoulder marker that slides on the
+// shoulder blade) whose others fit no point beside it: that one label may be what is off, and it
+// holds the whole limb below (posed by one point, the bone's children are searched about a
+// misplaced joint). The bone is searched again without it and taken when that labels two of its
+// markers or more; otherwise the label stays.
+bool SkeletonTracker::Impl::ReachBoneWithoutLoneLabel(ActorState& a, int actor_index, int bone,
+                                                      double shell_m) {
+  const model::BoneDef& def = a.model.skeleton.bone(bone);
+  const int n = std::min<int>(kMaxBoneMarkers, def.markers.size());
+  if (n < 3) return false;
+  int lone = -1;
+  for (int i = 0; i < n; ++i)
+    if (a.marker_point[def.markers[i]] >= 0) lone = def.markers[i];
+  if (lone < 0) return false;
+  const int point = a.marker_point[lone];
+  a.marker_point[lone] = -1;
+  cloud.Release(point);
+  const bool found = ReachBone(a, actor_index, bone, shell_m, Eigen::Vector3d::Zero(),
+                               a.bones[bone].translation());
+  int labelled = 0;
+  for (int i = 0; i < n; ++i) labelled += a.marker_point[def.markers[i]] >= 0;
+  if (found && labelled >= 2) return true;
+  for (int i = 0; i < n; ++i)
+    if (const int p = a.marker_point[def.markers[i]]; p >= 0) {
+      cloud.Release(p);
+      a.marker_point[def.markers[i]] = -1;
+    }
+  if (cloud.owner(point) < 0) {
+    a.marker_point[lone] = point;
+    cloud.Claim(point, actor_index, lone);
+  }
+  return false;
+}
+
 bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
   const model::Skeleton& s = a.model.skeleton;
   model::ForwardKinematics(s, a.params.data(), a.bones.data());
@@ -363,8 +397,9 @@ bool SkeletonTracker::Impl::Reacquire(ActorState& a, int actor_index) {
     const int up = a.posed[def.parent];
     int have = labelled(b);
     if (up > 0 && have < std::min<int>(kMaxBoneMarkers, def.markers.size())) {
-      if (ReachBone(a, actor_index, b, up == 2 ? options.reach_shell_m : 2 * options.reach_shell_m,
-                    Eigen::Vector3d::Zero(), a.bones[b].translation())) {
+      const double shell = up == 2 ? options.reach_shell_m : 2 * options.reach_shell_m;
+      if (ReachBone(a, actor_index, b, shell, Eigen::Vector3d::Zero(), a.bones[b].translation()) ||
+          (have == 1 && ReachBoneWithoutLoneLabel(a, actor_index, b, shell))) {
         changed = true;
         have = labelled(b);
       }

@@ -93,7 +93,9 @@ struct TrackerOptions {
   // spread when that point is unambiguous (the next free point at least twice as far, no other
   // unlabelled marker of the actor nearer): a shoulder marker sits on the shoulder blade, not on
   // the upper arm it is modelled on, and moves 5-7 cm from its offset as the arm rises. Its
-  // reject radius is at least as wide.
+  // reject radius is not widened with it: a label that the refit leaves beyond the marker's
+  // reject radius goes (a wide reject radius kept a shoulder marker that held its whole arm
+  // off its markers for the rest of a take).
   double spread_unambiguous = 8.0;
   // Markers re-placed between trials: each confidently labelled marker's offset follows a running
   // mean of where it is seen in its bone's frame, with this weight per frame (0: off). A label

@@ -132,6 +132,7 @@ struct SkeletonTracker::Impl {
   bool Reacquire(ActorState& a, int actor_index);
   bool ReachBone(ActorState& a, int actor_index, int bone, double shell_m,
                  const Eigen::Vector3d& anchor_local, const Eigen::Vector3d& joint);
+  bool ReachBoneWithoutLoneLabel(ActorState& a, int actor_index, int bone, double shell_m);
   bool ReachRoot(ActorState& a, int actor_index);
   bool ReachChain(ActorState& a, int actor_index, int bone);
   // hidden_chain.cc: an effector's pair below a long hidden chain, taken once it stays.

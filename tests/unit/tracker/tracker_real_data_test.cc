@@ -119,24 +119,25 @@ Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std
 // calibrator measured (sigma, alignment RMS, range tolerance, label and reject radii), follows
 // markers re-placed between the trials (offset adaptation) and lets a marker that slides on its
 // bone (LSHO on the shoulder blade, 5-7 cm from its offset as the arm rises) take an
-// unambiguous point: 85_02's labels agree 0.99416 (134 of 33210 points unlabelled, 810 of 810
-// frames tracked; 2026-12-15; before, 0.802 with 6377 unlabelled). Without the spreads 0.921,
+// unambiguous point: 85_02's labels agree 0.99226 (243 of 33210 points unlabelled, 810 of 810
+// frames tracked; 2026-12-15 late; 0.99416 before the change below; before the spreads, 0.802
+// with 6377 unlabelled). Without the spreads 0.921,
 // without the offset adaptation 0.899.
-// Not independent of this file: the unambiguous-point radius (spread_unambiguous, 8 spreads)
-// was chosen on it, and the figure is no smooth function of it (measured 2026-12-15 with
-// TRACKER_SPREAD_UNAMBIGUOUS: 4 or less, i.e. off: 0.976; 6: 0.991; 7: 0.992; 8: 0.994; 10:
-// 0.971; 12: 0.996). At 10 one event decides it: at frame 670 the forearm's LWRB takes the
-// single-marker hand's LFIN point, and from frame 682 the whole left arm but LSHO is unlabelled
-// to the end while all of it is in view (TRACKER_FRAMES=1 lists every frame's misses): a limb
-// in full view that re-acquisition never takes back. On the data not used to choose it the factor
-// barely matters: 01_01's second half 0.9201 to 0.9210 for every factor from 0 to 12, 85_12's
-// last 499 frames 0.881 to 0.917 with no trend (8: 0.908); their losses are the skeletons' (see
-// the disabled tests below), not this rule's. A chi test on the spread (3 degrees of freedom,
-// the spread as the RMS of a Gaussian) would take no point beyond 2.3 spreads at a 1e-3
-// false-reject rate, inside the label radius (4 spreads): it switches the rule off, 0.976 here.
-// 8 spreads is what Markov's inequality gives, whatever the distribution, for at most 1/64 of a
-// marker's samples beyond it; that names the radius but does not make the figure less
-// sensitive to it.
+// The unambiguous-point radius (spread_unambiguous, 8 spreads) was chosen on this file, and the
+// figure used to jump with it (2026-12-15, TRACKER_SPREAD_UNAMBIGUOUS: 6: 0.991; 7: 0.992; 8:
+// 0.994; 10: 0.971; 12: 0.996): at 10, from frame 682 the whole left arm but LSHO was
+// unlabelled to the end while all of it was in view, LSHO (on the upper-arm bone, with a reject
+// radius as wide as its 8-10 spreads) holding the arm off its other markers. Since a bone whose
+// one labelled marker no longer fits its others is searched again without it, and the reject
+// radius no longer widens with the unambiguous radius, the figure is flat in the factor: 0.991
+// (6), 0.992 (7), 0.992 (8), 0.993 (10), 0.992 (12), 0.993 (16); with the rule off 0.977. The own-
+// labels test below: 0.991, 0.992, 0.992, 0.993 at 6, 7, 8, 10. On the trials not used to choose
+// it the factor makes no consistent difference (01_01's second half 0.920 to 0.921, 85_12's last
+// 499 frames 0.87 to 0.91); their losses are the skeletons' (see the disabled tests below). A
+// chi test on the spread (3 degrees of freedom, the spread as the RMS of a Gaussian) would allow
+// 2.3 spreads at a 1e-3 false-reject rate, inside the label radius (4 spreads): the rule off.
+// Markov's inequality, whatever the distribution, puts at most 1/64 of a marker's samples
+// beyond 8 spreads. TRACKER_FRAMES=1 lists every frame's misses.
 TEST(TrackerRealData, CalibratedOnCmu85_12TracksCmu85_02) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
@@ -267,8 +268,8 @@ void Print(const char* what, const OwnLabelSkeleton& s, const Agreement& a) {
 
 // The tracker's side alone: the skeleton is calibrated from 85_12's own labels, so every model
 // marker is known to be one file label; then 85_02 is tracked from shuffled points and its
-// labels compared. Met: labels agree 0.99416 (134 points unlabelled; 2026-12-15; before the
-// per-bone tolerances 0.777).
+// labels compared. Met: labels agree 0.99232 (2026-12-15 late; 0.99416 before a bone was searched
+// again without its one labelled marker; before the per-bone tolerances 0.777).
 TEST(TrackerRealData, TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
   MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
   MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");

@@ -113,8 +113,7 @@ TEST(TrackerMarkerSpread, ToleranceIsTheLargerOfTheDefaultAndTheMeasuredSpread) 
   EXPECT_DOUBLE_EQ(model->joint_range_tolerance[s.FindBone("LeftLowerArm")],
                    options.range_tolerance_m);
   EXPECT_DOUBLE_EQ(model->label_radius[loose], options.spread_label * 0.008);
-  EXPECT_DOUBLE_EQ(model->reject_radius[loose],
-                   std::max(options.spread_reject, options.spread_unambiguous) * 0.008);
+  EXPECT_DOUBLE_EQ(model->reject_radius[loose], options.spread_reject * 0.008);
   EXPECT_DOUBLE_EQ(model->unambiguous_radius[loose], options.spread_unambiguous * 0.008);
   EXPECT_DOUBLE_EQ(model->unambiguous_radius[tight], options.spread_unambiguous * 0.001);
   EXPECT_DOUBLE_EQ(model->label_radius[tight], options.label_radius_m);

@@ -57,9 +57,9 @@ TrackerOptions Options() {
 }
 
 Agreement TrackAndCompare(const model::Skeleton& skeleton, const std::vector<std::string>& label_of,
-                          const formats::C3dFile& trial_c3d) {
+                          const formats::C3dFile& trial_c3d, const TrackerOptions& options = Options()) {
   Agreement a;
-  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton}, Options());
+  Result<std::unique_ptr<SkeletonTracker>> tracker = SkeletonTracker::Create({skeleton}, options);
   EXPECT_TRUE(tracker.ok()) << tracker.status().message();
   if (!tracker.ok()) return a;
   std::set<std::string> modelled(label_of.begin(), label_of.end());
@@ -280,6 +280,25 @@ TEST(TrackerRealData, TracksCmu85_02WithASkeletonFromTheFilesOwnLabels) {
   const Agreement a = TrackAndCompare(skeleton->skeleton, skeleton->label_of, files->trial);
   Print("85_02 with a skeleton from 85_12's own labels", *skeleton, a);
   EXPECT_GE(a.rate(), 0.99);
+}
+
+// The lone-point factor was chosen on 85_02; the figure must not hang on it. Measured
+// 2026-12-15 late: 0.99112, 0.99292, 0.99271 at 6, 10 and 16 spreads (before a bone was
+// searched again without its one labelled marker, 10 gave 0.971).
+TEST(TrackerRealData, Cmu85_02DoesNotHangOnTheLonePointFactor) {
+  MOCAP_REQUIRE_REAL_DATA(calibration_path, "cmu/subject85_gapfilled/85_12.c3d");
+  MOCAP_REQUIRE_REAL_DATA(trial_path, "cmu/subject85_gapfilled/85_02.c3d");
+  Result<Subject85> files = ReadSubject85(calibration_path, trial_path);
+  ASSERT_TRUE(files.ok()) << files.status().message();
+  Result<OwnLabelSkeleton> skeleton = SkeletonFromOwnLabels(files->calibration, "85_12.c3d");
+  ASSERT_TRUE(skeleton.ok()) << skeleton.status().message();
+  for (double factor : {6.0, 10.0, 16.0}) {
+    TrackerOptions options;
+    options.spread_unambiguous = factor;
+    const Agreement a = TrackAndCompare(skeleton->skeleton, skeleton->label_of, files->trial, options);
+    std::printf("85_02, lone points within %.0f spreads: labels agree %.5f\n", factor, a.rate());
+    EXPECT_GE(a.rate(), 0.99) << factor << " spreads";
+  }
 }
 
 // The other direction: a skeleton from 85_02's own labels (810 frames, 6.75 s) tracks 85_12.

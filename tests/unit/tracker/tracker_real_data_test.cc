@@ -338,11 +338,12 @@ Agreement SplitTrial(const formats::C3dFile& c3d, int half, const char* what, bo
   return a;
 }
 
-// Not met: 0.908 (1757 of 20459 samples unlabelled; 2026-12-15). From its first 4000 frames'
-// clouds the calibrator builds a tree that is no humanoid (17 bones: the trunk's four markers
-// hang from the left thigh through a RBAC-RSHO bone, the right thigh is RTHI alone), and the
-// right leg below that one-marker thigh (RKNE, RSHN, the foot) is unlabelled in 167 to 203 of
-// the 499 frames per marker: most of the misses. From the own labels of its first 4000 frames,
+// Not met: 0.890 (2034 of 20459 samples unlabelled; 2026-12-15 late; 0.908 before a bone was
+// searched again without its one labelled marker). From its first 4000 frames' clouds the
+// calibrator builds a tree that is no humanoid (17 bones: the trunk's four markers hang from
+// the left thigh through a RBAC-RSHO bone, the right thigh is RTHI alone), and the right leg
+// below that one-marker thigh (RKNE, RSHN, the foot) is unlabelled in 168 to 187 of the 499
+// frames per marker: most of the misses. From the own labels of its first 4000 frames,
 // or of its first half, the calibrator refuses the tree ("a bone of 4 markers joins the
 // skeleton nowhere").
 TEST(TrackerRealData, DISABLED_TracksTheLastFramesOfCmu85_12FromItsFirst) {
@@ -352,7 +353,7 @@ TEST(TrackerRealData, DISABLED_TracksTheLastFramesOfCmu85_12FromItsFirst) {
   EXPECT_GE(SplitTrial(*c3d, 4000, "85_12's last 499 frames from its first 4000", true).rate(), 0.99);
 }
 
-// Not met: 0.920 (3335 of 56386 samples unlabelled, 1376 of 1376 frames tracked; 2026-12-15).
+// Not met: 0.921 (3304 of 56386 samples unlabelled, 1376 of 1376 frames tracked; 2026-12-15).
 // Nearly all of the misses are the trunk: from the first half's own labels the calibrator makes
 // a 22-bone tree rooted at the left thigh in which C7, STRN, T10 and CLAV are one-marker bones
 // hanging from the right upper arm and a shank, so C7 and STRN are never labelled (1376 each),

@@ -247,7 +247,7 @@ void Accumulate(const SyntheticFrame& f, const TrackedFrame& out, Score* s) {
 }
 
 // Met: 99.988 % of present markers labelled right, none wrong, 99.875 % of ghosts unlabelled,
-// joint error 0.54 mm (2026-12-15; before, 99.78 % and 3.0 mm: 103 of the 105 misses were the
+// joint error 0.55 mm (2026-12-15; before, 99.78 % and 3.0 mm: 103 of the 105 misses were the
 // first actor's left hand in frames 0-59, whose arm is hidden from the first frame, and which is
 // now placed by inverse kinematics of the hidden arm once its pair stays, see
 // HandAloneBelowAnArmHiddenFromTheStart).

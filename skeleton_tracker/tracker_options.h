@@ -93,7 +93,9 @@ struct TrackerOptions {
   // spread when that point is unambiguous (the next free point at least twice as far, no other
   // unlabelled marker of the actor nearer): a shoulder marker sits on the shoulder blade, not on
   // the upper arm it is modelled on, and moves 5-7 cm from its offset as the arm rises. Its
-  // reject radius is at least as wide.
+  // reject radius is not widened with it: a label that the refit leaves beyond the marker's
+  // reject radius goes (a wide reject radius kept a shoulder marker that held its whole arm
+  // off its markers for the rest of a take).
   double spread_unambiguous = 8.0;
   // Markers re-placed between trials: each confidently labelled marker's offset follows a running
   // mean of where it is seen in its bone's frame, with this weight per frame (0: off). A label
@@ -103,6 +105,12 @@ struct TrackerOptions {
   // a measured spread (MarkerDef::spread_m = 0) keep their offsets.
   double offset_adaptation_rate = 0.01;
   double max_offset_drift_m = 0.03;
+  // An effector with too few markers to pose itself (a hand's pair) seen below two hidden bones
+  // or more (the arm hidden since the first frame) is placed by inverse kinematics of the hidden
+  // chain, which reaches almost any pair within the chain's reach; so its pair is taken only
+  // once it was found, each point within gate_m of where it was, in this many consecutive frames
+  // (ghosts do not stay; the hand does).
+  int hidden_chain_confirm_frames = 3;
   // Distance tables; their sigma_m is set from sigma_m above, fit_rms_sigmas from spread_sigma.
   model::MarkerDistanceTableOptions tables;
 

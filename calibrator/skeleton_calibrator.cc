@@ -320,21 +320,7 @@ int MergeSplitTracks(double radius_m, LabelledSequence* seq,
       }
     }
   }
-  if (merges == 0) return 0;
-  std::vector<int> renumbered(seq->marker_count(), -1);
-  std::vector<std::vector<Eigen::Vector3d>> kept;
-  for (int m = 0; m < seq->marker_count(); ++m)
-    if (!gone[m]) {
-      renumbered[m] = static_cast<int>(kept.size());
-      kept.push_back(std::move(seq->positions[m]));
-    }
-  seq->positions = std::move(kept);
-  for (std::vector<int>& bone : *clusters) {
-    std::vector<int> now;
-    for (int m : bone)
-      if (renumbered[m] >= 0) now.push_back(renumbered[m]);
-    bone = std::move(now);
-  }
+  if (merges > 0) RemoveTracks(gone, seq, clusters);
   return merges;
 }
 

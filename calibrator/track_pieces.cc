@@ -130,7 +130,12 @@ int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequen
       ++merges;
     }
   }
-  if (merges == 0) return 0;
+  if (merges > 0) RemoveTracks(gone, sequence, clusters);
+  return merges;
+}
+
+void RemoveTracks(const std::vector<char>& gone, LabelledSequence* sequence,
+                  std::vector<std::vector<int>>* clusters) {
   std::vector<int> renumbered(sequence->marker_count(), -1);
   std::vector<std::vector<Eigen::Vector3d>> kept;
   for (int m = 0; m < sequence->marker_count(); ++m)
@@ -147,7 +152,6 @@ int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequen
     if (!now.empty()) out.push_back(std::move(now));
   }
   *clusters = std::move(out);
-  return merges;
 }
 
 }  // namespace mocap::calibrator

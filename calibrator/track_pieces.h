@@ -57,4 +57,9 @@ struct TrackPieceOptions {
 int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequence* sequence,
                                 std::vector<std::vector<int>>* clusters);
 
+// Removes the tracks marked in `gone` from `sequence` and renumbers `clusters` to the tracks
+// kept; clusters left empty go. For every step that merges or drops tracks after clustering.
+void RemoveTracks(const std::vector<char>& gone, LabelledSequence* sequence,
+                  std::vector<std::vector<int>>* clusters);
+
 }  // namespace mocap::calibrator

@@ -5,36 +5,24 @@
 #include <limits>
 
 #include "calibrator/bone_motion.h"
+#include "calibrator/marker_clustering.h"
 
 namespace mocap::calibrator {
 namespace {
 
-// The two groups complete linkage on the distance std ends with (the last merge undone):
-// the split of a bone along its least rigid seam.
-std::vector<std::vector<int>> LeastRigidSplit(const Eigen::MatrixXd& s,
+// The two groups complete linkage on the distance std ends with (the last merge undone): the
+// split of a bone along its least rigid seam.
+std::vector<std::vector<int>> LeastRigidSplit(const Eigen::MatrixXd& stddev,
                                               const std::vector<int>& markers) {
-  std::vector<std::vector<int>> groups;
-  for (int m : markers) groups.push_back({m});
-  auto link = [&](const std::vector<int>& a, const std::vector<int>& b) {
-    double worst = 0;
-    for (int x : a)
-      for (int y : b)
-        if (std::isfinite(s(x, y))) worst = std::max(worst, s(x, y));
-    return worst;
-  };
-  while (groups.size() > 2) {
-    size_t ba = 0, bb = 1;
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t a = 0; a < groups.size(); ++a)
-      for (size_t b = a + 1; b < groups.size(); ++b)
-        if (const double l = link(groups[a], groups[b]); l < best) {
-          best = l;
-          ba = a;
-          bb = b;
-        }
-    groups[ba].insert(groups[ba].end(), groups[bb].begin(), groups[bb].end());
-    groups.erase(groups.begin() + bb);
-  }
+  const int n = static_cast<int>(markers.size());
+  Eigen::MatrixXd s(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) s(i, j) = stddev(markers[i], markers[j]);
+  std::vector<std::vector<std::vector<int>>> by_k(n + 1);
+  Agglomerate(s, &by_k);
+  std::vector<std::vector<int>> groups = by_k[2];
+  for (auto& group : groups)
+    for (int& m : group) m = markers[m];
   return groups;
 }
 

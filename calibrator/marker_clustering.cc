@@ -138,6 +138,8 @@ double WorstStd(const Eigen::MatrixXd& s, const std::vector<int>& group, int m) 
   return w;
 }
 
+}  // namespace
+
 // Complete-linkage agglomeration on the distance std: starting from one marker per bone, merge
 // the two clusters whose worst pair (largest std) is smallest. by_k[k] receives the clustering
 // with k clusters. It minimises exactly what a bone must satisfy (no pair of its markers moves),
@@ -187,6 +189,8 @@ void Agglomerate(const Eigen::MatrixXd& s, std::vector<std::vector<std::vector<i
     snapshot(k);
   }
 }
+
+namespace {
 
 double Rigidity(const Eigen::MatrixXd& s, const std::vector<std::vector<int>>& groups) {
   double w = 0;

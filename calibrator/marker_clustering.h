@@ -113,6 +113,11 @@ int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteri
 double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& markers,
                      int frames);
 
+// Complete-linkage agglomeration on the distance std `s` (markers × markers, +inf where a pair
+// was never seen together): from one marker per cluster, the two clusters whose worst pair is
+// the smallest merge first. by_k[k] (by_k sized n + 1) receives the clustering into k clusters.
+void Agglomerate(const Eigen::MatrixXd& s, std::vector<std::vector<std::vector<int>>>* by_k);
+
 // k-means++ (seeding by D^2 sampling, then Lloyd iterations) of the rows of `points`; the best of
 // `restarts` runs by inertia. Returns the cluster of every row.
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,

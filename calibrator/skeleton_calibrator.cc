@@ -378,7 +378,7 @@ void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
     if (with > score) score = with;
     else out[b] = 1;
   }
-  match_without(out, &trial_keep, &trial_joints);
+  match_without(out, &trial_keep, &trial_joints);  // the bones and joints of the final `out`
   std::vector<std::pair<int, double>> target_of(bones, {-1, 0.0});  // (bone, worst std)
   for (int b = 0; b < bones; ++b) {
     if (!out[b]) continue;

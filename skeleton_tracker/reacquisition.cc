@@ -293,8 +293,8 @@ bool SkeletonTracker::Impl::ReachChain(ActorState& a, int actor_index, int bone)
   // about their line; the inverse kinematics of a one-bone gap (the thigh, the upper arm) pins
   // that down and says whether the pair can be there at all, so a pair is taken when the chain
   // reaches it to within a distance's accuracy. A longer gap (a hidden trunk, a whole arm) has
-  // the freedom to
-  // reach any ghost pair: three markers there, or a pair that stays (hidden_chain.cc).
+  // the freedom to reach any ghost pair: there it takes three markers, or a pair that stays
+  // (hidden_chain.cc).
   const bool long_gap = a.ik_chain.size() > 2;
   search.Search(a.model, bone, cloud, reach_pool, nullptr, options, options.max_hypotheses, 2,
                 &reach_hypotheses);

@@ -583,6 +583,341 @@ TEST(CalibratorStudioNoWobble, ModelJointCentresFromTrajectories) {
   EXPECT_LT(a.worst_length_error, 0.005);
 }
 
+// What the gym motion allows, whatever the estimator: each truth joint solved from bone frames
+// fitted to the markers at their true model offsets (no clustering, no shape estimate), a bone
+// of fewer than three markers helped by its neighbouring joint centres taken exactly from the
+// truth. "rigid": the centre fixed in both bones' frames (linear least squares, so it is the
+// truth-initialised solution); "sphere": the child's own markers at constant distances from a
+// centre fixed in the parent's frame (Gauss-Newton from the truth), the formulation a bone of
+// one or two markers leaves. The error is the centre's in the parent's and the child's frames,
+// as MeasureModel compares them. The same motion and gaps with fresh soft tissue drawn as
+// services/sim draws it (three sinusoids per axis, 0.3-2.5 Hz, the given RMS per axis) give the
+// error such an estimator makes on average on this motion.
+struct JointBound {
+  std::string name;
+  // Spread of the relative rotation (rotation vector about its mean), radians, largest first.
+  Eigen::Vector3d spread = Eigen::Vector3d::Zero();
+  // Centre error, metres; negative when the formulation does not apply.
+  double rigid_m = -1, sphere_m = -1;
+  // The rigid solution with the soft tissue's expected contribution taken out.
+  double corrected_m = -1;
+  // The parent's own markers about a centre fixed in the child's frame.
+  double sphere_child_m = -1;
+};
+
+// Frames of every truth bone from `positions` (truth marker indices): Kabsch from the model
+// offsets, plus the exact joint centres of the neighbours other than `skip_joint` (a child
+// bone index: that joint is the one estimated) when the bone has fewer than three markers.
+std::vector<Eigen::Isometry3d> OracleFrames(
+    const GymSequence& gym, const std::vector<std::vector<Eigen::Vector3d>>& positions, int bone,
+    int skip_joint, std::vector<char>* valid) {
+  const model::Skeleton& t = gym.truth;
+  std::vector<int> markers;
+  for (int m = 0; m < t.marker_count(); ++m)
+    if (t.marker(m).bone == bone) markers.push_back(m);
+  // Exact points in the bone's frame: its own joint (origin) and its children's.
+  std::vector<Eigen::Vector3d> exact;
+  if (markers.size() < 3) {
+    if (t.bone(bone).parent >= 0 && bone != skip_joint) exact.push_back(Eigen::Vector3d::Zero());
+    for (int c : t.bone(bone).children)
+      if (c != skip_joint) exact.push_back(t.bone(c).rest_offset);
+  }
+  const int frames = static_cast<int>(gym.frames[bone].size());
+  std::vector<Eigen::Isometry3d> out(frames, Eigen::Isometry3d::Identity());
+  valid->assign(frames, 0);
+  std::vector<Eigen::Vector3d> from, to;
+  for (int f = 0; f < frames; ++f) {
+    from.clear();
+    to.clear();
+    for (int m : markers)
+      if (IsPresent(positions[m][f])) {
+        from.push_back(t.marker(m).offset);
+        to.push_back(positions[m][f]);
+      }
+    for (const Eigen::Vector3d& e : exact) {
+      from.push_back(e);
+      to.push_back(gym.frames[bone][f] * e);
+    }
+    if (from.size() < 3) continue;
+    out[f] = FitRigidTransform(from, to);
+    (*valid)[f] = 1;
+  }
+  return out;
+}
+
+JointBound BoundJoint(const GymSequence& gym,
+                      const std::vector<std::vector<Eigen::Vector3d>>& positions, int b) {
+  const model::Skeleton& t = gym.truth;
+  const int p = t.bone(b).parent;
+  JointBound out;
+  out.name = t.bone(b).name;
+  const int frames = static_cast<int>(gym.frames[b].size());
+  // The motion: the relative rotation's spread.
+  std::vector<Eigen::Vector3d> v(frames);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int f = 0; f < frames; ++f) {
+    const Eigen::AngleAxisd r(gym.frames[p][f].linear().transpose() * gym.frames[b][f].linear());
+    v[f] = r.angle() * r.axis();
+    mean += v[f] / frames;
+  }
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& x : v) scatter += (x - mean) * (x - mean).transpose() / frames;
+  out.spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter)
+                   .eigenvalues().reverse().cwiseMax(0).cwiseSqrt();
+  const Eigen::Vector3d truth_in_p = t.bone(b).rest_offset;
+  std::vector<char> vp, vb;
+  const auto tp = OracleFrames(gym, positions, p, b, &vp);
+  const auto tb = OracleFrames(gym, positions, b, b, &vb);
+  // Rigid: min sum |T_p c_p - T_b c_b|^2, linear in (c_p, c_b).
+  Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+  int used = 0;
+  for (int f = 0; f < frames; ++f) {
+    if (!vp[f] || !vb[f]) continue;
+    Eigen::Matrix<double, 3, 6> j;
+    j << tp[f].linear(), -tb[f].linear();
+    a += j.transpose() * j;
+    rhs -= j.transpose() * (tp[f].translation() - tb[f].translation());
+    ++used;
+  }
+  // A hinge (the truth's knees and elbows) leaves its centre free along its axis: that
+  // coordinate is set to the truth's in both frames (the calibrator places it by the limb
+  // line), so the figure is the error across the axis.
+  Eigen::Vector3d hinge_p = Eigen::Vector3d::Zero(), hinge_b = Eigen::Vector3d::Zero();
+  if (t.bone(b).joint == v1::JOINT_TYPE_HINGE && !t.bone(b).axes.empty()) {
+    const Eigen::Vector3d u_b = t.bone(b).axes[0].normalized();
+    const Eigen::Vector3d u_p =
+        gym.frames[p][0].linear().transpose() * gym.frames[b][0].linear() * u_b;
+    hinge_p = u_p;
+    hinge_b = u_b;
+    const double w = 1e3 * std::max(1.0, a.trace());
+    a.topLeftCorner<3, 3>() += w * u_p * u_p.transpose();
+    rhs.head<3>() += w * u_p * u_p.dot(truth_in_p);
+    a.bottomRightCorner<3, 3>() += w * u_b * u_b.transpose();
+  }
+  auto error = [&](const Eigen::Matrix<double, 6, 1>& c) {
+    return std::sqrt(((c.head<3>() - truth_in_p).squaredNorm() + c.tail<3>().squaredNorm()) / 2);
+  };
+  if (used > 20) {
+    out.rigid_m = error(a.ldlt().solve(rhs));
+    // Errors in the variables: each frame's error moves a point c of a bone by W c + tau (W the
+    // frame's rotation error less I), which adds c'Qc + 2q'c to every frame's squared residual
+    // (Q = mean W'W, q = mean W'tau). Subtracting that expectation (here known from the truth)
+    // leaves an unbiased objective.
+    auto noise = [&](const std::vector<Eigen::Isometry3d>& fitted, const std::vector<char>& ok,
+                     int bone, Eigen::Matrix3d* q2, Eigen::Vector3d* q1) {
+      q2->setZero();
+      q1->setZero();
+      int k = 0;
+      for (int f = 0; f < frames; ++f) {
+        if (!vp[f] || !vb[f] || !ok[f]) continue;
+        const Eigen::Isometry3d e = gym.frames[bone][f].inverse() * fitted[f];
+        const Eigen::Matrix3d w = e.linear() - Eigen::Matrix3d::Identity();
+        *q2 += w.transpose() * w;
+        *q1 += w.transpose() * e.translation();
+        ++k;
+      }
+      *q2 /= std::max(1, k);
+      *q1 /= std::max(1, k);
+    };
+    Eigen::Matrix3d qp, qb;
+    Eigen::Vector3d lp, lb;
+    noise(tp, vp, p, &qp, &lp);
+    noise(tb, vb, b, &qb, &lb);
+    Eigen::Matrix<double, 6, 6> corrected = a;
+    corrected.topLeftCorner<3, 3>() -= used * qp;
+    corrected.bottomRightCorner<3, 3>() -= used * qb;
+    Eigen::Matrix<double, 6, 1> shift;
+    shift << used * lp, used * lb;
+    out.corrected_m = error(corrected.ldlt().solve(rhs + shift));
+  }
+  // Sphere: one bone's own markers at constant distances from a centre fixed in the other's
+  // frame, started from the truth.
+  auto sphere = [&](const std::vector<Eigen::Isometry3d>& frame, const std::vector<char>& ok,
+                    int marker_bone, const Eigen::Vector3d& truth, const Eigen::Vector3d& axis) {
+    std::vector<int> own;
+    for (int m = 0; m < t.marker_count(); ++m)
+      if (t.marker(m).bone == marker_bone) own.push_back(m);
+    const int n = 3 + static_cast<int>(own.size());
+    if (own.empty()) return -1.0;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+    x.head<3>() = truth;
+    for (size_t k = 0; k < own.size(); ++k) {
+      double sum = 0;
+      int seen = 0;
+      for (int f = 0; f < frames; ++f)
+        if (ok[f] && IsPresent(positions[own[k]][f])) {
+          sum += (frame[f].inverse() * positions[own[k]][f] - truth).norm();
+          ++seen;
+        }
+      x[3 + k] = seen ? sum / seen : 0.1;
+    }
+    double result = -1;
+    for (int it = 0; it < 8; ++it) {
+      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+      int rows = 0;
+      for (int f = 0; f < frames; ++f) {
+        if (!ok[f]) continue;
+        for (size_t k = 0; k < own.size(); ++k) {
+          if (!IsPresent(positions[own[k]][f])) continue;
+          const Eigen::Vector3d d = x.head<3>() - frame[f].inverse() * positions[own[k]][f];
+          const double len = std::max(d.norm(), 1e-9);
+          Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
+          row.head<3>() = d / len;
+          row[3 + k] = -1;
+          h += row * row.transpose();
+          g += row * (len - x[3 + k]);
+          ++rows;
+        }
+      }
+      if (rows < 20) break;
+      const double w = 1e3 * std::max(1.0, h.trace());
+      h.topLeftCorner<3, 3>() += w * axis * axis.transpose();
+      g.head<3>() += w * axis * axis.dot(x.head<3>() - truth);
+      x -= h.ldlt().solve(g);
+      result = (x.head<3>() - truth).norm();
+    }
+    return result;
+  };
+  out.sphere_m = sphere(tp, vp, b, truth_in_p, hinge_p);
+  out.sphere_child_m = sphere(tb, vb, p, Eigen::Vector3d::Zero(), hinge_b);
+  return out;
+}
+
+// The studio's marker positions again with fresh soft tissue of `wobble_m` RMS per axis and
+// `noise_m` of noise, where and when the studio saw each marker.
+std::vector<std::vector<Eigen::Vector3d>> Rewobble(const GymSequence& gym,
+                                                   const LabelledSequence& seen, double wobble_m,
+                                                   double noise_m, std::mt19937_64* rng) {
+  const model::Skeleton& t = gym.truth;
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> gauss(0, 1);
+  std::vector<std::vector<Eigen::Vector3d>> out = seen.positions;
+  for (int m = 0; m < t.marker_count(); ++m) {
+    double amp[3][3], freq[3][3], phase[3][3];
+    for (int axis = 0; axis < 3; ++axis) {
+      double sum = 0;
+      for (int k = 0; k < 3; ++k) {
+        amp[axis][k] = 0.3 + 0.7 * u(*rng);
+        sum += amp[axis][k] * amp[axis][k] / 2;
+        freq[axis][k] = 0.3 + 2.2 * u(*rng);
+        phase[axis][k] = 2 * M_PI * u(*rng);
+      }
+      for (int k = 0; k < 3; ++k) amp[axis][k] *= wobble_m / std::sqrt(sum);
+    }
+    for (int f = 0; f < seen.frame_count; ++f) {
+      if (!seen.present(m, f)) continue;
+      const double time = f / seen.rate_hz;
+      Eigen::Vector3d offset = t.marker(m).offset;
+      for (int axis = 0; axis < 3; ++axis)
+        for (int k = 0; k < 3; ++k)
+          offset[axis] += amp[axis][k] * std::sin(2 * M_PI * freq[axis][k] * time + phase[axis][k]);
+      out[m][f] = gym.frames[t.marker(m).bone][f] * offset +
+                  noise_m * Eigen::Vector3d(gauss(*rng), gauss(*rng), gauss(*rng));
+    }
+  }
+  return out;
+}
+
+// Per joint: the studio's own soft tissue, and the RMS over `draws` fresh draws.
+struct MotionBound {
+  std::vector<JointBound> studio, ensemble;
+};
+
+MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m, int draws) {
+  const LabelledSequence seen = TruthTrajectories(gym);
+  MotionBound out;
+  std::vector<double> rigid_sq, sphere_sq;
+  for (int b = 0; b < gym.truth.bone_count(); ++b)
+    if (gym.truth.bone(b).parent >= 0) out.studio.push_back(BoundJoint(gym, seen.positions, b));
+  out.ensemble = out.studio;
+  for (auto& j : out.ensemble) j.rigid_m = j.sphere_m = j.corrected_m = j.sphere_child_m = 0;
+  std::mt19937_64 rng(77);
+  for (int d = 0; d < draws; ++d) {
+    const auto positions = Rewobble(gym, seen, wobble_m, noise_m, &rng);
+    size_t k = 0;
+    for (int b = 0; b < gym.truth.bone_count(); ++b) {
+      if (gym.truth.bone(b).parent < 0) continue;
+      const JointBound j = BoundJoint(gym, positions, b);
+      out.ensemble[k].rigid_m += j.rigid_m < 0 ? -1e9 : j.rigid_m * j.rigid_m / draws;
+      out.ensemble[k].sphere_m += j.sphere_m < 0 ? -1e9 : j.sphere_m * j.sphere_m / draws;
+      out.ensemble[k].sphere_child_m +=
+          j.sphere_child_m < 0 ? -1e9 : j.sphere_child_m * j.sphere_child_m / draws;
+      out.ensemble[k].corrected_m +=
+          j.corrected_m < 0 ? -1e9 : j.corrected_m * j.corrected_m / draws;
+      ++k;
+    }
+  }
+  for (auto& j : out.ensemble) {
+    j.rigid_m = j.rigid_m < 0 ? -1 : std::sqrt(j.rigid_m);
+    j.sphere_m = j.sphere_m < 0 ? -1 : std::sqrt(j.sphere_m);
+    j.corrected_m = j.corrected_m < 0 ? -1 : std::sqrt(j.corrected_m);
+    j.sphere_child_m = j.sphere_child_m < 0 ? -1 : std::sqrt(j.sphere_child_m);
+  }
+  return out;
+}
+
+std::string BoundText(const MotionBound& bound) {
+  std::string out;
+  char line[200];
+  for (size_t k = 0; k < bound.studio.size(); ++k) {
+    const JointBound& s = bound.studio[k];
+    const JointBound& e = bound.ensemble[k];
+    std::snprintf(line, sizeof line,
+                  "  %-14s spread %.2f %.2f %.2f rad; rigid %5.1f mm (RMS of draws %5.1f), "
+                  "corrected %5.1f (%5.1f), sphere in parent %5.1f (%5.1f), in child %5.1f "
+                  "(%5.1f)\n",
+                  s.name.c_str(), s.spread[0], s.spread[1], s.spread[2], s.rigid_m * 1000,
+                  e.rigid_m * 1000, s.corrected_m * 1000, e.corrected_m * 1000, s.sphere_m * 1000,
+                  e.sphere_m * 1000, s.sphere_child_m * 1000, e.sphere_child_m * 1000);
+    out += line;
+  }
+  return out;
+}
+
+// The bound's own check: without soft tissue (0.5 mm noise only), ideal frames with the noise's
+// contribution taken out put every joint that moved within a millimetre of the truth, and soft
+// tissue moves them by more.
+TEST(CalibratorJointBound, IdealFramesFindTheJointsWithoutSoftTissue) {
+  sim::ScenarioOptions o = StudioOptions({"Full41Seed1", 1, "full41", 0});
+  o.wobble_m = 0;
+  Result<GymSequence> gym = testing::MakeStudioGym(o);
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  const MotionBound still = BoundMotion(gym.value(), 0, 0.0005, 1);
+  const MotionBound wobbling = BoundMotion(gym.value(), 0.002, 0.0005, 2);
+  std::cout << "no soft tissue:\n" << BoundText(still) << "2 mm soft tissue:\n"
+            << BoundText(wobbling);
+  double still_sq = 0, wobbling_sq = 0;
+  for (size_t k = 0; k < still.studio.size(); ++k) {
+    const double r0 = still.studio[k].corrected_m, r1 = wobbling.ensemble[k].corrected_m;
+    if (r0 < 0 || still.studio[k].spread[0] < 0.1) continue;
+    EXPECT_LT(r0, 0.001) << still.studio[k].name;
+    still_sq += r0 * r0;
+    wobbling_sq += r1 * r1;
+  }
+  EXPECT_GT(wobbling_sq, 4 * still_sq);
+}
+
+// The bound on the studio's bodies (prints; 16 draws of soft tissue per body).
+TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  const MotionBound bound = BoundMotion(gym.value(), 0.002, 0.0005, 16);
+  std::cout << BoundText(bound);
+  double sq = 0;
+  int n = 0;
+  for (const JointBound& j : bound.ensemble) {
+    const double best = j.rigid_m >= 0 ? j.rigid_m : j.sphere_m;
+    if (best < 0) continue;
+    sq += best * best;
+    ++n;
+  }
+  std::cout << "ideal frames, RMS over joints of the mean over draws: "
+            << std::sqrt(sq / std::max(1, n)) * 1000 << " mm\n";
+  EXPECT_GT(n, 0);
+}
+
 // Not met. The model's joint centres (MeasureModel: each relative to its bone's markers at
 // their rest offsets, the calibration's product) are 5.0-7.0 mm RMS from the truth's
 // (Full41Seed1 5.8, Seed2 7.0, Seed3 5.0, NoLeftArmSeed5 5.7, NoRightLegSeed6 5.4; 5.8-7.4

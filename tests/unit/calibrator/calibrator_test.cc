@@ -645,8 +645,11 @@ std::vector<Eigen::Isometry3d> OracleFrames(
   return out;
 }
 
+// `rest_fraction` > 0 leaves out the frames where the joint rests, as the calibrator does
+// (JointEstimationOptions::rest_range_fraction), here judged by the truth's relative rotation.
 JointBound BoundJoint(const GymSequence& gym,
-                      const std::vector<std::vector<Eigen::Vector3d>>& positions, int b) {
+                      const std::vector<std::vector<Eigen::Vector3d>>& positions, int b,
+                      double rest_fraction) {
   const model::Skeleton& t = gym.truth;
   const int p = t.bone(b).parent;
   JointBound out;
@@ -668,6 +671,22 @@ JointBound BoundJoint(const GymSequence& gym,
   std::vector<char> vp, vb;
   const auto tp = OracleFrames(gym, positions, p, b, &vp);
   const auto tb = OracleFrames(gym, positions, b, b, &vb);
+  if (rest_fraction > 0) {
+    Eigen::Vector3d median;
+    std::vector<double> values(frames);
+    for (int k = 0; k < 3; ++k) {
+      for (int f = 0; f < frames; ++f) values[f] = v[f][k];
+      std::nth_element(values.begin(), values.begin() + frames / 2, values.end());
+      median[k] = values[frames / 2];
+    }
+    std::vector<double> distance(frames);
+    for (int f = 0; f < frames; ++f) distance[f] = (v[f] - median).norm();
+    values = distance;
+    const size_t q = static_cast<size_t>(0.95 * (frames - 1));
+    std::nth_element(values.begin(), values.begin() + q, values.end());
+    for (int f = 0; f < frames; ++f)
+      if (distance[f] <= rest_fraction * values[q]) vp[f] = vb[f] = 0;
+  }
   // Rigid: min sum |T_p c_p - T_b c_b|^2, linear in (c_p, c_b).
   Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
@@ -825,12 +844,13 @@ struct MotionBound {
   std::vector<JointBound> studio, ensemble;
 };
 
-MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m, int draws) {
+MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m, int draws,
+                        double rest_fraction = 0) {
   const LabelledSequence seen = TruthTrajectories(gym);
   MotionBound out;
   std::vector<double> rigid_sq, sphere_sq;
   for (int b = 0; b < gym.truth.bone_count(); ++b)
-    if (gym.truth.bone(b).parent >= 0) out.studio.push_back(BoundJoint(gym, seen.positions, b));
+    if (gym.truth.bone(b).parent >= 0) out.studio.push_back(BoundJoint(gym, seen.positions, b, rest_fraction));
   out.ensemble = out.studio;
   for (auto& j : out.ensemble) j.rigid_m = j.sphere_m = j.corrected_m = j.sphere_child_m = 0;
   std::mt19937_64 rng(77);
@@ -839,7 +859,7 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
     size_t k = 0;
     for (int b = 0; b < gym.truth.bone_count(); ++b) {
       if (gym.truth.bone(b).parent < 0) continue;
-      const JointBound j = BoundJoint(gym, positions, b);
+      const JointBound j = BoundJoint(gym, positions, b, rest_fraction);
       out.ensemble[k].rigid_m += j.rigid_m < 0 ? -1e9 : j.rigid_m * j.rigid_m / draws;
       out.ensemble[k].sphere_m += j.sphere_m < 0 ? -1e9 : j.sphere_m * j.sphere_m / draws;
       out.ensemble[k].sphere_child_m +=
@@ -899,23 +919,40 @@ TEST(CalibratorJointBound, IdealFramesFindTheJointsWithoutSoftTissue) {
   EXPECT_GT(wobbling_sq, 4 * still_sq);
 }
 
-// The bound on the studio's bodies (prints; 16 draws of soft tissue per body).
+// The bound on the studio's bodies (prints; 16 draws of soft tissue per body): per joint the
+// best of the eight ideal-frame estimators (four formulations, over every frame or the moving
+// frames only) on average over the draws, and their RMS over the joints. Measured 2026-12-15: 6.4, 5.7, 5.8, 6.4, 4.8 mm (Full41 seeds 1-3, NoLeftArm 5,
+// NoRightLeg 6), the ankles 4.1-21.4 mm and the one-marker hands 5.2-12.8 mm; see BENCHMARKS.md.
 TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();
-  const MotionBound bound = BoundMotion(gym.value(), 0.002, 0.0005, 16);
-  std::cout << BoundText(bound);
+  const double rest = JointEstimationOptions{}.rest_range_fraction;
+  const MotionBound every = BoundMotion(gym.value(), 0.002, 0.0005, 16);
+  const MotionBound moving = BoundMotion(gym.value(), 0.002, 0.0005, 16, rest);
+  std::cout << "every frame:\n" << BoundText(every) << "moving frames only:\n"
+            << BoundText(moving);
   double sq = 0;
   int n = 0;
-  for (const JointBound& j : bound.ensemble) {
-    const double best = j.rigid_m >= 0 ? j.rigid_m : j.sphere_m;
-    if (best < 0) continue;
+  std::string best_text;
+  for (size_t k = 0; k < every.ensemble.size(); ++k) {
+    const JointBound& j = every.ensemble[k];
+    const JointBound& m = moving.ensemble[k];
+    double best = 1e9;
+    for (double e : {j.rigid_m, j.corrected_m, j.sphere_m, j.sphere_child_m, m.rigid_m,
+                     m.corrected_m, m.sphere_m, m.sphere_child_m})
+      if (e >= 0) best = std::min(best, e);
+    if (best >= 1e9) continue;
     sq += best * best;
     ++n;
+    char line[64];
+    std::snprintf(line, sizeof line, " %s %.1f", j.name.c_str(), best * 1000);
+    best_text += line;
   }
-  std::cout << "ideal frames, RMS over joints of the mean over draws: "
-            << std::sqrt(sq / std::max(1, n)) * 1000 << " mm\n";
-  EXPECT_GT(n, 0);
+  const double rms = std::sqrt(sq / std::max(1, n));
+  std::cout << "best ideal-frame estimator per joint (mm, mean over draws):" << best_text
+            << "\nRMS over joints " << rms * 1000 << " mm\n";
+  // The claim the calibrator's disabled accuracy test rests on: this motion does not allow 3 mm.
+  EXPECT_GT(rms, 0.003);
 }
 
 // Not met. The model's joint centres (MeasureModel: each relative to its bone's markers at

@@ -603,6 +603,10 @@ struct JointBound {
   double corrected_m = -1;
   // The parent's own markers about a centre fixed in the child's frame.
   double sphere_child_m = -1;
+  // Each one's error of the parent's length (its joint to this one, that one exact) relative
+  // to the length; meaningful where the parent is not the root.
+  double rigid_length = -1, corrected_length = -1, sphere_length = -1, sphere_child_length = -1;
+  bool parent_is_root = false;
 };
 
 // Frames of every truth bone from `positions` (truth marker indices): Kabsch from the model
@@ -668,6 +672,10 @@ JointBound BoundJoint(const GymSequence& gym,
   out.spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter)
                    .eigenvalues().reverse().cwiseMax(0).cwiseSqrt();
   const Eigen::Vector3d truth_in_p = t.bone(b).rest_offset;
+  out.parent_is_root = t.bone(p).parent < 0;
+  auto length = [&](const Eigen::Vector3d& error_in_p) {
+    return std::abs(error_in_p.dot(truth_in_p.normalized())) / truth_in_p.norm();
+  };
   std::vector<char> vp, vb;
   const auto tp = OracleFrames(gym, positions, p, b, &vp);
   const auto tb = OracleFrames(gym, positions, b, b, &vb);
@@ -718,7 +726,9 @@ JointBound BoundJoint(const GymSequence& gym,
     return std::sqrt(((c.head<3>() - truth_in_p).squaredNorm() + c.tail<3>().squaredNorm()) / 2);
   };
   if (used > 20) {
-    out.rigid_m = error(a.ldlt().solve(rhs));
+    const Eigen::Matrix<double, 6, 1> plain = a.ldlt().solve(rhs);
+    out.rigid_m = error(plain);
+    out.rigid_length = length(plain.head<3>() - truth_in_p);
     // Errors in the variables: each frame's error moves a point c of a bone by W c + tau (W the
     // frame's rotation error less I), which adds c'Qc + 2q'c to every frame's squared residual
     // (Q = mean W'W, q = mean W'tau). Subtracting that expectation (here known from the truth)
@@ -748,7 +758,9 @@ JointBound BoundJoint(const GymSequence& gym,
     corrected.bottomRightCorner<3, 3>() -= used * qb;
     Eigen::Matrix<double, 6, 1> shift;
     shift << used * lp, used * lb;
-    out.corrected_m = error(corrected.ldlt().solve(rhs + shift));
+    const Eigen::Matrix<double, 6, 1> c = corrected.ldlt().solve(rhs + shift);
+    out.corrected_m = error(c);
+    out.corrected_length = length(c.head<3>() - truth_in_p);
   }
   // Sphere: one bone's own markers at constant distances from a centre fixed in the other's
   // frame, started from the truth.
@@ -758,7 +770,8 @@ JointBound BoundJoint(const GymSequence& gym,
     for (int m = 0; m < t.marker_count(); ++m)
       if (t.marker(m).bone == marker_bone) own.push_back(m);
     const int n = 3 + static_cast<int>(own.size());
-    if (own.empty()) return -1.0;
+    const Eigen::Vector3d none = Eigen::Vector3d::Constant(std::nan(""));
+    if (own.empty()) return none;
     Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
     x.head<3>() = truth;
     for (size_t k = 0; k < own.size(); ++k) {
@@ -771,7 +784,7 @@ JointBound BoundJoint(const GymSequence& gym,
         }
       x[3 + k] = seen ? sum / seen : 0.1;
     }
-    double result = -1;
+    Eigen::Vector3d result = none;
     for (int it = 0; it < 8; ++it) {
       Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
       Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
@@ -795,12 +808,22 @@ JointBound BoundJoint(const GymSequence& gym,
       h.topLeftCorner<3, 3>() += w * axis * axis.transpose();
       g.head<3>() += w * axis * axis.dot(x.head<3>() - truth);
       x -= h.ldlt().solve(g);
-      result = (x.head<3>() - truth).norm();
+      result = x.head<3>() - truth;
     }
     return result;
   };
-  out.sphere_m = sphere(tp, vp, b, truth_in_p, hinge_p);
-  out.sphere_child_m = sphere(tb, vb, p, Eigen::Vector3d::Zero(), hinge_b);
+  const Eigen::Vector3d in_parent = sphere(tp, vp, b, truth_in_p, hinge_p);
+  if (in_parent.allFinite()) {
+    out.sphere_m = in_parent.norm();
+    out.sphere_length = length(in_parent);
+  }
+  // The child's frame turned into the parent's at the first frame.
+  const Eigen::Vector3d in_child = sphere(tb, vb, p, Eigen::Vector3d::Zero(), hinge_b);
+  if (in_child.allFinite()) {
+    out.sphere_child_m = in_child.norm();
+    out.sphere_child_length = length(gym.frames[p][0].linear().transpose() *
+                                     gym.frames[b][0].linear() * in_child);
+  }
   return out;
 }
 
@@ -853,6 +876,8 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
     if (gym.truth.bone(b).parent >= 0) out.studio.push_back(BoundJoint(gym, seen.positions, b, rest_fraction));
   out.ensemble = out.studio;
   for (auto& j : out.ensemble) j.rigid_m = j.sphere_m = j.corrected_m = j.sphere_child_m = 0;
+  for (auto& j : out.ensemble)
+    j.rigid_length = j.corrected_length = j.sphere_length = j.sphere_child_length = 0;
   std::mt19937_64 rng(77);
   for (int d = 0; d < draws; ++d) {
     const auto positions = Rewobble(gym, seen, wobble_m, noise_m, &rng);
@@ -860,6 +885,12 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
     for (int b = 0; b < gym.truth.bone_count(); ++b) {
       if (gym.truth.bone(b).parent < 0) continue;
       const JointBound j = BoundJoint(gym, positions, b, rest_fraction);
+      for (auto [sum, value] :
+           {std::pair{&out.ensemble[k].rigid_length, j.rigid_length},
+            std::pair{&out.ensemble[k].corrected_length, j.corrected_length},
+            std::pair{&out.ensemble[k].sphere_length, j.sphere_length},
+            std::pair{&out.ensemble[k].sphere_child_length, j.sphere_child_length}})
+        *sum += value < 0 ? -1e9 : value * value / draws;
       out.ensemble[k].rigid_m += j.rigid_m < 0 ? -1e9 : j.rigid_m * j.rigid_m / draws;
       out.ensemble[k].sphere_m += j.sphere_m < 0 ? -1e9 : j.sphere_m * j.sphere_m / draws;
       out.ensemble[k].sphere_child_m +=
@@ -874,6 +905,9 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
     j.sphere_m = j.sphere_m < 0 ? -1 : std::sqrt(j.sphere_m);
     j.corrected_m = j.corrected_m < 0 ? -1 : std::sqrt(j.corrected_m);
     j.sphere_child_m = j.sphere_child_m < 0 ? -1 : std::sqrt(j.sphere_child_m);
+    for (double* v : {&j.rigid_length, &j.corrected_length, &j.sphere_length,
+                      &j.sphere_child_length})
+      *v = *v < 0 ? -1 : std::sqrt(*v);
   }
   return out;
 }
@@ -937,15 +971,28 @@ TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
   for (size_t k = 0; k < every.ensemble.size(); ++k) {
     const JointBound& j = every.ensemble[k];
     const JointBound& m = moving.ensemble[k];
-    double best = 1e9;
-    for (double e : {j.rigid_m, j.corrected_m, j.sphere_m, j.sphere_child_m, m.rigid_m,
-                     m.corrected_m, m.sphere_m, m.sphere_child_m})
-      if (e >= 0) best = std::min(best, e);
+    double best = 1e9, best_length = 0;
+    for (auto [e, l] : {std::pair{j.rigid_m, j.rigid_length},
+                        std::pair{j.corrected_m, j.corrected_length},
+                        std::pair{j.sphere_m, j.sphere_length},
+                        std::pair{j.sphere_child_m, j.sphere_child_length},
+                        std::pair{m.rigid_m, m.rigid_length},
+                        std::pair{m.corrected_m, m.corrected_length},
+                        std::pair{m.sphere_m, m.sphere_length},
+                        std::pair{m.sphere_child_m, m.sphere_child_length}})
+      if (e >= 0 && e < best) {
+        best = e;
+        best_length = l;
+      }
     if (best >= 1e9) continue;
     sq += best * best;
     ++n;
-    char line[64];
-    std::snprintf(line, sizeof line, " %s %.1f", j.name.c_str(), best * 1000);
+    char line[96];
+    if (j.parent_is_root)
+      std::snprintf(line, sizeof line, " %s %.1f", j.name.c_str(), best * 1000);
+    else
+      std::snprintf(line, sizeof line, " %s %.1f (parent's length %.2f %%)", j.name.c_str(),
+                    best * 1000, best_length * 100);
     best_text += line;
   }
   const double rms = std::sqrt(sq / std::max(1, n));
@@ -955,19 +1002,20 @@ TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
   EXPECT_GT(rms, 0.003);
 }
 
-// Not met. The model's joint centres (MeasureModel: each relative to its bone's markers at
-// their rest offsets, the calibration's product) are 5.0-7.0 mm RMS from the truth's
-// (Full41Seed1 5.8, Seed2 7.0, Seed3 5.0, NoLeftArmSeed5 5.7, NoRightLegSeed6 5.4; 5.8-7.4
-// before the hinge centres were placed over every frame) and the worst joint-to-joint length
-// is off 1.7-3.1 %, instead of 3 mm and 1 %. Per joint (in the parent's / child's frame):
-// neck, shoulders 1-3 mm, elbows 1-4 (4-7 before), spine 2-5, hips 2-10, wrists 1-11, knees
-// 2-13 / 6-16 (the shin's frame carries its ankle), ankles 2-15 mm; the worst lengths are the
-// shins (the ankle along the shin). The ankles hold 0.13-0.17 rad for 2.5 s: their centres
-// are placed by few cycles of the slow wobble, and how many frames count as resting moves them
-// by up to 10 mm (seed 1, left: 9.8 mm with a fifth of the range, 19.4 with a tenth, 18.3 with
-// 0.35). Per frame (the joint from the wobbling markers of each frame, the tracker's figure)
-// 5.5-6.6 mm (6.2, 6.6, 5.5, 6.3, 6.4). Without wobble 0.8-0.9 mm and <= 0.22 % (Full41Seed2
-// then mis-clusters a foot).
+// Not met, and not possible on this motion (DISABLED_WhatTheMotionAllows). The model's joint
+// centres (MeasureModel: each relative to its bone's markers at their rest offsets, the
+// calibration's product) are 5.0-7.0 mm RMS from the truth's (Full41Seed1 5.8, Seed2 7.0, Seed3
+// 5.0, NoLeftArmSeed5 5.7, NoRightLegSeed6 5.4, measured again 2026-12-15) and the worst
+// joint-to-joint length is off 1.7-3.1 % (the shins: the ankle along the shin), instead of 3 mm
+// and 1 %. Per joint (in the parent's / child's frame): neck, shoulders 1-3 mm, elbows 1-4,
+// spine 2-5, hips 2-10 / 2-14, wrists 2-11, knees 2-13 / 6-16 (the shin's frame carries its
+// ankle), ankles 2-15 mm. The bound: bone frames fitted to the markers at the truth's own
+// offsets, the neighbouring joints exact, the best of eight estimators chosen per joint with
+// hindsight, averaged over 16 fresh draws of the same 2 mm soft tissue on the same motion, is
+// 5.3, 5.5, 4.0, 4.0, 3.8 mm RMS over the joints: the ankles (0.13-0.16 rad about their main
+// axis, 0.06-0.09 about the next, held still 85 % of the take) 4.1-12.5 mm, the one-marker
+// hands 5.1-12.8 mm, everything else 1.1-4.5 mm. Per frame (the joint from the wobbling
+// markers of each frame, the tracker's figure) 5.5-6.6 mm. Without wobble 0.44 mm, <= 0.22 %.
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(model_.joint_rms_m, 0.003) << "per frame " << accuracy_.joint_rms_m * 1000 << " mm";

@@ -607,6 +607,9 @@ struct JointBound {
   // to the length; meaningful where the parent is not the root.
   double rigid_length = -1, corrected_length = -1, sphere_length = -1, sphere_child_length = -1;
   bool parent_is_root = false;
+  // Cramer-Rao figures of the rigid formulation: frames independent, and the same scaled by
+  // the noise's correlation time.
+  double cramer_rao_m = -1, cramer_rao_slow_m = -1;
 };
 
 // Frames of every truth bone from `positions` (truth marker indices): Kabsch from the model
@@ -761,6 +764,49 @@ JointBound BoundJoint(const GymSequence& gym,
     const Eigen::Matrix<double, 6, 1> c = corrected.ldlt().solve(rhs + shift);
     out.corrected_m = error(c);
     out.corrected_length = length(c.head<3>() - truth_in_p);
+    // Cramer-Rao: the residual at the truth, in the parent's frame, taken as the noise of the
+    // linearised model r = [I, -R_rel] dc + n with its measured covariance S, gives the
+    // information sum J'S^-1 J. As if every frame were independent (the white figure), and
+    // scaled by the noise's integrated autocorrelation time (the wobble is slow: a few hundred
+    // frames carry one independent look).
+    std::vector<Eigen::Vector3d> noise_in_p;
+    std::vector<Eigen::Matrix3d> relative;
+    for (int f = 0; f < frames; ++f) {
+      if (!vp[f] || !vb[f]) continue;
+      noise_in_p.push_back(tp[f].inverse() * (tb[f] * Eigen::Vector3d::Zero()) - truth_in_p);
+      relative.push_back(tp[f].linear().transpose() * tb[f].linear());
+    }
+    Eigen::Vector3d mean_noise = Eigen::Vector3d::Zero();
+    for (const auto& e : noise_in_p) mean_noise += e / noise_in_p.size();
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& e : noise_in_p)
+      cov += (e - mean_noise) * (e - mean_noise).transpose() / noise_in_p.size();
+    const Eigen::Matrix3d inv = (cov + 1e-12 * Eigen::Matrix3d::Identity()).inverse();
+    Eigen::Matrix<double, 6, 6> info = Eigen::Matrix<double, 6, 6>::Zero();
+    for (const auto& r : relative) {
+      Eigen::Matrix<double, 3, 6> j;
+      j << Eigen::Matrix3d::Identity(), -r;
+      info += j.transpose() * inv * j;
+    }
+    // The hinge's coordinate along its axis is given, as above.
+    const double w = 1e6 * std::max(1.0, info.trace());
+    info.topLeftCorner<3, 3>() += w * hinge_p * hinge_p.transpose();
+    info.bottomRightCorner<3, 3>() += w * hinge_b * hinge_b.transpose();
+    const Eigen::Matrix<double, 6, 6> bound = info.inverse();
+    out.cramer_rao_m = std::sqrt(std::max(0.0, bound.trace() / 2));
+    // Integrated autocorrelation time of the noise (mean over its axes), summed until it first
+    // turns negative.
+    double tau = 1;
+    const size_t n = noise_in_p.size();
+    for (size_t lag = 1; lag < n / 4; ++lag) {
+      double num = 0;
+      for (size_t i = 0; i + lag < n; ++i)
+        num += (noise_in_p[i] - mean_noise).dot(noise_in_p[i + lag] - mean_noise);
+      const double rho = num / (n - lag) / std::max(1e-18, cov.trace());
+      if (rho <= 0) break;
+      tau += 2 * rho;
+    }
+    out.cramer_rao_slow_m = out.cramer_rao_m * std::sqrt(tau);
   }
   // Sphere: one bone's own markers at constant distances from a centre fixed in the other's
   // frame, started from the truth.
@@ -914,17 +960,18 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
 
 std::string BoundText(const MotionBound& bound) {
   std::string out;
-  char line[200];
+  char line[320];
   for (size_t k = 0; k < bound.studio.size(); ++k) {
     const JointBound& s = bound.studio[k];
     const JointBound& e = bound.ensemble[k];
     std::snprintf(line, sizeof line,
                   "  %-14s spread %.2f %.2f %.2f rad; rigid %5.1f mm (RMS of draws %5.1f), "
                   "corrected %5.1f (%5.1f), sphere in parent %5.1f (%5.1f), in child %5.1f "
-                  "(%5.1f)\n",
+                  "(%5.1f); Cramer-Rao %4.1f, slow %4.1f\n",
                   s.name.c_str(), s.spread[0], s.spread[1], s.spread[2], s.rigid_m * 1000,
                   e.rigid_m * 1000, s.corrected_m * 1000, e.corrected_m * 1000, s.sphere_m * 1000,
-                  e.sphere_m * 1000, s.sphere_child_m * 1000, e.sphere_child_m * 1000);
+                  e.sphere_m * 1000, s.sphere_child_m * 1000, e.sphere_child_m * 1000,
+                  s.cramer_rao_m * 1000, s.cramer_rao_slow_m * 1000);
     out += line;
   }
   return out;

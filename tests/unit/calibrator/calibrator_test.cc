@@ -1002,8 +1002,11 @@ TEST(CalibratorJointBound, IdealFramesFindTheJointsWithoutSoftTissue) {
 
 // The bound on the studio's bodies (prints; 16 draws of soft tissue per body): per joint the
 // best of the eight ideal-frame estimators (four formulations, over every frame or the moving
-// frames only) on average over the draws, and their RMS over the joints. Measured 2026-12-15: 6.4, 5.7, 5.8, 6.4, 4.8 mm (Full41 seeds 1-3, NoLeftArm 5,
-// NoRightLeg 6), the ankles 4.1-21.4 mm and the one-marker hands 5.2-12.8 mm; see BENCHMARKS.md.
+// frames only) on average over the draws, and their RMS over the joints. Measured 2026-12-15:
+// 5.3, 5.5, 4.0, 4.0, 3.8 mm (Full41 seeds 1-3, NoLeftArm 5, NoRightLeg 6), the ankles
+// 4.1-12.5 mm and the one-marker hands 5.1-12.8 mm. The Cramer-Rao figure of the rigid
+// formulation (scaled by the noise's correlation time) puts the ankles at 1.8-6.8 mm: none of
+// these estimators is that efficient; see BENCHMARKS.md.
 TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();
@@ -1061,7 +1064,9 @@ TEST_P(CalibratorStudio, DISABLED_WhatTheMotionAllows) {
 // hindsight, averaged over 16 fresh draws of the same 2 mm soft tissue on the same motion, is
 // 5.3, 5.5, 4.0, 4.0, 3.8 mm RMS over the joints: the ankles (0.13-0.16 rad about their main
 // axis, 0.06-0.09 about the next, held still 85 % of the take) 4.1-12.5 mm, the one-marker
-// hands 5.1-12.8 mm, everything else 1.1-4.5 mm. Per frame (the joint from the wobbling
+// hands 5.1-12.8 mm, everything else 1.1-4.5 mm (Cramer-Rao, linearised, the wobble's
+// correlation time counted: ankles 1.8-6.8 mm, overall 2.8-5.0 mm with the hands at the best
+// estimator's figure). Per frame (the joint from the wobbling
 // markers of each frame, the tracker's figure) 5.5-6.6 mm. Without wobble 0.44 mm, <= 0.22 %.
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());

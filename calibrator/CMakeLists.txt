@@ -14,6 +14,7 @@ add_library(mocap_calibrator STATIC
   skeleton_calibrator.cc
   track_pieces.cc
   local_joint_frames.cc
+  one_axis_joints.cc
   marker_spread.cc
   c3d_input.cc
   calibration_report.cc)

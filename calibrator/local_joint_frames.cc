@@ -89,6 +89,10 @@ void SolveJointsInLocalFrames(const LabelledSequence& sequence, const Eigen::Mat
       joint = std::move(best);
     }
   }
+  // A joint re-solved here is as free along a one-axis motion's axis as it was before: the
+  // rule for such joints comes after the last solve.
+  if (options.place_one_axis_joints)
+    PlaceOneAxisJoints(sequence, markers_of_bone, options.one_axis, joints, &sum.one_axis);
 }
 
 }  // namespace mocap::calibrator

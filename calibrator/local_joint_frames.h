@@ -6,7 +6,8 @@
 // the fit whose cost is lower. On CMU 01_01 (one trunk bone) the pelvis's piece takes the hips
 // and the chest's the right shoulder: thighs 454 and 452 mm instead of 472 and 473 (01.asf: 404
 // and 420), a part of the error only (the rest is in the joint fits themselves, see the
-// real-data test).
+// real-data test). The joints that turned about one axis only are then put on that axis
+// (one_axis_joints.h), after the last solve that could move them along it.
 #pragma once
 
 #include <Eigen/Core>
@@ -14,6 +15,7 @@
 
 #include "calibrator/joint_estimation.h"
 #include "calibrator/marker_sequence.h"
+#include "calibrator/one_axis_joints.h"
 
 namespace mocap::calibrator {
 
@@ -25,15 +27,21 @@ struct LocalJointFramesOptions {
   // frame differs) and a piece's frame of fewer markers is noisier, so a rigid bone keeps its
   // joints: 1 takes any better fit.
   double min_cost_ratio = 1.0;
+  // The joints that turned about one axis only are then placed on it (one_axis_joints.h).
+  bool place_one_axis_joints = true;
+  OneAxisJointOptions one_axis;
 };
 
 struct LocalJointFramesSummary {
   // Joints re-solved in a piece's frame, and their costs before and after (metres).
   int joints_moved = 0;
   std::vector<double> cost_before_m, cost_after_m;
+  // Every joint's rotation spreads, those placed on their one axis and their warnings.
+  OneAxisJointsSummary one_axis;
 };
 
-// `markers_of_bone` indexes the bones of `joints` (bone_a, bone_b). Joints are replaced in place.
+// `markers_of_bone` indexes the bones of `joints` (bone_a the parent, bone_b the child). Joints
+// are replaced in place.
 void SolveJointsInLocalFrames(const LabelledSequence& sequence, const Eigen::MatrixXd& stddev,
                               const std::vector<std::vector<int>>& markers_of_bone,
                               const JointEstimationOptions& joint_options,

@@ -1,0 +1,181 @@
+#include "calibrator/one_axis_joints.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+
+#include "calibrator/bone_motion.h"
+#include "services/model/kinematics.h"
+
+namespace mocap::calibrator {
+namespace {
+
+// Per bone, its motion: from its own markers when they give a frame, else from its markers and
+// the centres of its joints (virtual markers appended to a copy of the sequence).
+std::vector<BoneMotion> BoneFrames(const LabelledSequence& sequence,
+                                   const std::vector<std::vector<int>>& markers_of_bone,
+                                   const std::vector<JointEstimate>& joints) {
+  std::vector<BoneMotion> frames;
+  LabelledSequence work;
+  bool copied = false;
+  for (size_t b = 0; b < markers_of_bone.size(); ++b) {
+    BoneMotion own = EstimateBoneMotion(sequence, markers_of_bone[b]);
+    if (own.rigid) {
+      frames.push_back(std::move(own));
+      continue;
+    }
+    if (!copied) {
+      work = sequence;
+      copied = true;
+    }
+    std::vector<int> points = markers_of_bone[b];
+    for (const JointEstimate& j : joints)
+      if ((j.bone_a == static_cast<int>(b) || j.bone_b == static_cast<int>(b)) &&
+          static_cast<int>(j.world.size()) == sequence.frame_count) {
+        work.positions.push_back(j.world);
+        points.push_back(work.marker_count() - 1);
+      }
+    frames.push_back(EstimateBoneMotion(work, points));
+  }
+  return frames;
+}
+
+// The spread of b's rotation relative to a about its mean, per principal axis (largest first),
+// and the main axis in a's frame. False with fewer than `min_frames` frames.
+bool RotationSpreads(const BoneMotion& fa, const BoneMotion& fb, int min_frames,
+                     Eigen::Vector3d* spread, Eigen::Vector3d* axis) {
+  std::vector<Eigen::Matrix3d> relative;
+  for (size_t f = 0; f < fa.valid.size() && f < fb.valid.size(); ++f)
+    if (fa.valid[f] && fb.valid[f])
+      relative.push_back(fa.world_from_local[f].linear().transpose() *
+                         fb.world_from_local[f].linear());
+  if (static_cast<int>(relative.size()) < min_frames) return false;
+  // The mean relative rotation: two steps of the Karcher mean from the first frame.
+  Eigen::Matrix3d mean = relative[0];
+  std::vector<Eigen::Vector3d> v(relative.size());
+  for (int pass = 0; pass < 3; ++pass) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < relative.size(); ++i) {
+      v[i] = model::RotationVectorFromQuaternion(Eigen::Quaterniond(relative[i] * mean.transpose()));
+      sum += v[i];
+    }
+    const Eigen::Vector3d step = sum / static_cast<double>(relative.size());
+    if (pass == 2) break;
+    mean = Eigen::AngleAxisd(step.norm(), step.norm() > 1e-12 ? Eigen::Vector3d(step.normalized())
+                                                              : Eigen::Vector3d::UnitX())
+               .toRotationMatrix() *
+           mean;
+  }
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& x : v) centre += x;
+  centre /= static_cast<double>(v.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& x : v) scatter += (x - centre) * (x - centre).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / static_cast<double>(v.size()));
+  for (int k = 0; k < 3; ++k) (*spread)[k] = std::sqrt(std::max(0.0, eig.eigenvalues()(2 - k)));
+  *axis = eig.eigenvectors().col(2);
+  return true;
+}
+
+// The child's far end in frame f: its one child joint, else the centroid of its markers when
+// all are seen. False when unknown.
+bool FarEnd(const LabelledSequence& s, const std::vector<int>& child_markers,
+            const JointEstimate* distal, int f, Eigen::Vector3d* out) {
+  if (distal) {
+    if (!IsPresent(distal->world[f])) return false;
+    *out = distal->world[f];
+    return true;
+  }
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int m : child_markers) {
+    if (!s.present(m, f)) return false;
+    sum += s.positions[m][f];
+  }
+  *out = sum / static_cast<double>(child_markers.size());
+  return !child_markers.empty();
+}
+
+}  // namespace
+
+void PlaceOneAxisJoints(const LabelledSequence& sequence,
+                        const std::vector<std::vector<int>>& markers_of_bone,
+                        const OneAxisJointOptions& options, std::vector<JointEstimate>* joints,
+                        OneAxisJointsSummary* summary) {
+  OneAxisJointsSummary local;
+  OneAxisJointsSummary& sum = summary ? *summary : local;
+  sum = OneAxisJointsSummary{};
+  const std::vector<BoneMotion> frames = BoneFrames(sequence, markers_of_bone, *joints);
+  // Children first: a joint is placed relative to its child's far end, which may be a joint
+  // placed by this rule itself (a shoulder by its elbow). Joints come parents first.
+  for (auto it = joints->rbegin(); it != joints->rend(); ++it) {
+    JointEstimate& joint = *it;
+    const int a = joint.bone_a, b = joint.bone_b;
+    if (a < 0 || b < 0 || static_cast<int>(joint.world.size()) != sequence.frame_count) continue;
+    const BoneMotion& fa = frames[a];
+    const BoneMotion& fb = frames[b];
+    if (!fa.rigid || !fb.rigid) continue;
+    OneAxisJoint measured{a, b};
+    Eigen::Vector3d u;
+    if (!RotationSpreads(fa, fb, options.min_frames, &measured.spread_rad, &u)) continue;
+    measured.one_axis = !joint.hinge &&
+                        measured.spread_rad[0] >= options.min_main_rotation_rad &&
+                        measured.spread_rad[1] <=
+                            options.max_second_axis_ratio * measured.spread_rad[0];
+    const JointEstimate* distal = nullptr;
+    int distal_count = 0;
+    // A child joint to a bone of one marker is no continuation of the limb (a marker the
+    // clustering left alone, a finger): the far end is the one child of two markers or more.
+    for (const JointEstimate& j : *joints)
+      if (j.bone_a == b && markers_of_bone[j.bone_b].size() >= 2) {
+        distal = &j;
+        ++distal_count;
+      }
+    if (distal_count != 1) distal = nullptr;
+    // The centre in a's frame, and the mean offset of the far end from it along the axis.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    double along = 0;
+    int n_centre = 0, n_along = 0;
+    Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
+    for (int f = 0; measured.one_axis && f < sequence.frame_count; ++f) {
+      if (!fa.valid[f] || !IsPresent(joint.world[f])) continue;
+      const Eigen::Isometry3d a_from_world = fa.world_from_local[f].inverse();
+      centre += a_from_world * joint.world[f];
+      ++n_centre;
+      if (fb.valid[f])
+        u_b += fb.world_from_local[f].linear().transpose() * (fa.world_from_local[f].linear() * u);
+      Eigen::Vector3d far;
+      if (!FarEnd(sequence, markers_of_bone[b], distal, f, &far)) continue;
+      along += u.dot(a_from_world * far);
+      ++n_along;
+    }
+    if (measured.one_axis && n_centre >= options.min_frames && n_along >= options.min_frames &&
+        u_b.norm() > 0) {
+      centre /= n_centre;
+      u_b.normalize();
+      const double shift =
+          std::clamp(along / n_along - u.dot(centre), -options.max_shift_m, options.max_shift_m);
+      for (int f = 0; f < sequence.frame_count; ++f) {
+        if (!IsPresent(joint.world[f])) continue;
+        if (fa.valid[f]) joint.world[f] += shift * (fa.world_from_local[f].linear() * u);
+        else if (fb.valid[f]) joint.world[f] += shift * (fb.world_from_local[f].linear() * u_b);
+      }
+      joint.centre_in_a += shift * u;
+      joint.centre_in_b += shift * u_b;
+      measured.shift_m = shift;
+      ++sum.placed;
+      sum.warnings.push_back(
+          "the joint of bones " + std::to_string(a) + " and " + std::to_string(b) +
+          " moved about one axis only (RMS " + std::to_string(measured.spread_rad[0] * 180 / M_PI) +
+          " deg about it, " + std::to_string(measured.spread_rad[1] * 180 / M_PI) +
+          " deg about the next): its centre along that axis is estimated from the markers (moved " +
+          std::to_string(shift * 1000) + " mm)");
+    } else {
+      measured.one_axis = false;
+    }
+    sum.joints.insert(sum.joints.begin(), measured);
+  }
+}
+
+}  // namespace mocap::calibrator

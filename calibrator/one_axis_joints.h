@@ -1,0 +1,64 @@
+// A ball joint that the motion turned about one axis only (a shoulder swinging the arm forward and
+// back in a jump, a hip that only flexed) keeps its child's markers at constant distances from
+// every point of that axis: the joint fit (joint_estimation.h) fixes the axis, and where on it the
+// centre lands is noise and the weak prior. On CMU 01_01 that put the shoulders about 125 mm
+// medial. This finds such joints from the spread of their relative rotations per axis (the square
+// roots of the eigenvalues of the rotation vectors' covariance about their mean) and puts each one
+// on its axis the way a limb swings: in the plane, perpendicular to the axis, that holds the
+// child's far end (its one child joint, else the centroid of its markers), averaged over every
+// frame. The limb then swings in a plane through its own joints, and its length is the distance
+// of its far end from the axis. Each joint placed so is warned: "moved about one axis only".
+//
+// Joints already placed on their axis as hinges (JointEstimate::hinge) are left alone.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "calibrator/joint_estimation.h"
+#include "calibrator/marker_sequence.h"
+
+namespace mocap::calibrator {
+
+struct OneAxisJointOptions {
+  // A joint moved about one axis only when its rotation spread about the second axis is below
+  // this fraction of the spread about the main axis.
+  double max_second_axis_ratio = 0.3;
+  // ... and it turned at least this much about its main axis (RMS about the mean, radians): a
+  // joint that barely moved is undetermined in every direction, not along one axis.
+  double min_main_rotation_rad = 0.15;
+  // Frames both bones need to have a frame in, for the spreads to be measured.
+  int min_frames = 60;
+  // Largest move of a centre along its axis, metres (a far end that is itself wrong must not
+  // throw the joint out of the body).
+  double max_shift_m = 0.2;
+};
+
+// One joint measured.
+struct OneAxisJoint {
+  int bone_a = -1, bone_b = -1;
+  // RMS rotation about the mean relative pose along the main, second and third axis, radians.
+  Eigen::Vector3d spread_rad = Eigen::Vector3d::Zero();
+  // Whether it moved about one axis only, and how far its centre was moved along that axis.
+  bool one_axis = false;
+  double shift_m = 0;
+};
+
+struct OneAxisJointsSummary {
+  // Every joint with a frame on both sides, in the order of the joints given.
+  std::vector<OneAxisJoint> joints;
+  int placed = 0;
+  std::vector<std::string> warnings;
+};
+
+// Measures every joint of `joints` (bone_a the parent, bone_b the child, indices into
+// `markers_of_bone`) and moves the centres of those that turned about one axis only, in place
+// (world trajectory and centre_in_a / centre_in_b). A bone of fewer than three markers gets its
+// frame from its markers and its joint centres.
+void PlaceOneAxisJoints(const LabelledSequence& sequence,
+                        const std::vector<std::vector<int>>& markers_of_bone,
+                        const OneAxisJointOptions& options, std::vector<JointEstimate>* joints,
+                        OneAxisJointsSummary* summary);
+
+}  // namespace mocap::calibrator

@@ -9,7 +9,9 @@
 // runs as a user would run it.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <random>
@@ -17,6 +19,7 @@
 
 #include "calibrator/c3d_input.h"
 #include "calibrator/calibration_report.h"
+#include "calibrator/one_axis_joints.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "services/formats/c3d.h"
 #include "tests/util/test_paths.h"
@@ -117,6 +120,104 @@ void PrintJointsAtRest(const SkeletonCalibration& c, const std::vector<std::stri
   }
 }
 
+// The one-axis rule on exact ground truth, before the real take below. A parent of four markers
+// that turns and travels, a child of four markers that swings about the parent's x axis through a
+// ball joint (plus a little sway about a second axis), its markers' centroid in the plane of the
+// joint. A centre put 100 mm off along the axis (where a joint fit may leave it: the data fix
+// only the axis) comes back to the truth; a child that swings about two axes keeps its centre.
+struct OneAxisScene {
+  LabelledSequence sequence;
+  std::vector<Eigen::Vector3d> truth;  // the joint centre per frame
+  Eigen::Vector3d axis_in_parent = Eigen::Vector3d::UnitX();
+  std::vector<Eigen::Matrix3d> parent_rotation;
+};
+
+OneAxisScene MakeOneAxisScene(double second_axis_amplitude_rad) {
+  OneAxisScene scene;
+  const int frames = 600;
+  scene.sequence.frame_count = frames;
+  const std::vector<Eigen::Vector3d> parent_markers = {
+      {0.1, 0.05, 0.1}, {-0.1, 0.06, 0.12}, {0.05, -0.08, 0.2}, {-0.06, -0.05, 0.0}};
+  const std::vector<Eigen::Vector3d> child_markers = {
+      {0.04, 0.03, -0.15}, {-0.04, 0.03, -0.25}, {0.05, -0.03, -0.35}, {-0.05, -0.03, -0.2}};
+  const Eigen::Vector3d centre_in_parent(0.15, 0.0, -0.1);
+  scene.sequence.positions.assign(8, std::vector<Eigen::Vector3d>(frames));
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / 120.0;
+    const Eigen::Matrix3d rp =
+        Eigen::AngleAxisd(0.3 * std::sin(0.7 * t), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+        Eigen::AngleAxisd(0.1 * std::sin(0.4 * t), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Vector3d tp(0.2 * t, 0.05 * std::sin(t), 1.0);
+    const Eigen::Matrix3d rc =
+        rp * Eigen::AngleAxisd(0.6 * std::sin(2.1 * t), Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(second_axis_amplitude_rad * std::sin(1.3 * t + 0.5),
+                          Eigen::Vector3d::UnitY());
+    const Eigen::Vector3d centre = rp * centre_in_parent + tp;
+    scene.truth.push_back(centre);
+    scene.parent_rotation.push_back(rp);
+    for (int m = 0; m < 4; ++m) {
+      scene.sequence.positions[m][f] = rp * parent_markers[m] + tp;
+      scene.sequence.positions[4 + m][f] = rc * child_markers[m] + centre;
+    }
+  }
+  return scene;
+}
+
+// A joint estimate whose centre sits `offset_m` from the truth along the parent's x axis.
+JointEstimate OffAxisJoint(const OneAxisScene& scene, double offset_m) {
+  JointEstimate joint;
+  joint.bone_a = 0;
+  joint.bone_b = 1;
+  joint.feasible = true;
+  for (size_t f = 0; f < scene.truth.size(); ++f)
+    joint.world.push_back(scene.truth[f] +
+                          offset_m * (scene.parent_rotation[f] * scene.axis_in_parent));
+  return joint;
+}
+
+TEST(CalibratorOneAxisJoints, ACentreLeftFreeAlongItsAxisGoesToThePlaneOfTheLimb) {
+  const OneAxisScene scene = MakeOneAxisScene(0.02);
+  std::vector<JointEstimate> joints = {OffAxisJoint(scene, 0.1)};
+  OneAxisJointsSummary summary;
+  PlaceOneAxisJoints(scene.sequence, {{0, 1, 2, 3}, {4, 5, 6, 7}}, {}, &joints, &summary);
+  ASSERT_EQ(summary.joints.size(), 1u);
+  EXPECT_TRUE(summary.joints[0].one_axis);
+  EXPECT_LT(summary.joints[0].spread_rad[1], 0.1 * summary.joints[0].spread_rad[0]);
+  EXPECT_NEAR(summary.joints[0].shift_m, -0.1, 0.002);
+  EXPECT_EQ(summary.placed, 1);
+  ASSERT_EQ(summary.warnings.size(), 1u);
+  EXPECT_NE(summary.warnings[0].find("moved about one axis only"), std::string::npos);
+  double worst = 0;
+  for (size_t f = 0; f < scene.truth.size(); ++f)
+    worst = std::max(worst, (joints[0].world[f] - scene.truth[f]).norm());
+  EXPECT_LT(worst, 0.002);
+}
+
+TEST(CalibratorOneAxisJoints, AJointThatTurnedAboutTwoAxesKeepsItsCentre) {
+  const OneAxisScene scene = MakeOneAxisScene(0.5);
+  std::vector<JointEstimate> joints = {OffAxisJoint(scene, 0.1)};
+  const std::vector<Eigen::Vector3d> before = joints[0].world;
+  OneAxisJointsSummary summary;
+  PlaceOneAxisJoints(scene.sequence, {{0, 1, 2, 3}, {4, 5, 6, 7}}, {}, &joints, &summary);
+  ASSERT_EQ(summary.joints.size(), 1u);
+  EXPECT_FALSE(summary.joints[0].one_axis);
+  EXPECT_EQ(summary.placed, 0);
+  EXPECT_TRUE(summary.warnings.empty());
+  EXPECT_EQ(joints[0].world, before);
+}
+
+// A hinge already placed on its axis (JointEstimate::hinge) is measured and left alone.
+TEST(CalibratorOneAxisJoints, AHingeAlreadyPlacedIsLeftAlone) {
+  const OneAxisScene scene = MakeOneAxisScene(0.02);
+  std::vector<JointEstimate> joints = {OffAxisJoint(scene, 0.1)};
+  joints[0].hinge = true;
+  const std::vector<Eigen::Vector3d> before = joints[0].world;
+  OneAxisJointsSummary summary;
+  PlaceOneAxisJoints(scene.sequence, {{0, 1, 2, 3}, {4, 5, 6, 7}}, {}, &joints, &summary);
+  EXPECT_EQ(summary.placed, 0);
+  EXPECT_EQ(joints[0].world, before);
+}
+
 // 01.asf (PROVENANCE.md: metres = length / 0.45 * 0.0254). An ASF bone runs from its joint to
 // its child's joint, as BoneLength measures: femur hip-knee (UpperLeg), tibia knee-ankle
 // (LowerLeg), humerus shoulder-elbow (UpperArm), radius elbow-wrist (LowerArm).
@@ -128,14 +229,27 @@ const std::map<std::string, double>& Cmu01LongBones() {
   return asf;
 }
 
-void ExpectLongBonesMatchTheAsf(const model::Skeleton& s) {
+// Each of `bones` within `tolerance` (a fraction) of its 01.asf length; every long bone printed.
+void ExpectLongBonesMatchTheAsf(const model::Skeleton& s, const std::vector<std::string>& bones,
+                                double tolerance = 0.05) {
   for (const auto& [bone, asf] : Cmu01LongBones()) {
     const double expected = asf / 0.45 * 0.0254;
     const double mine = BoneLength(s, bone);
     std::cout << bone << ": " << mine * 1000 << " mm, 01.asf " << expected * 1000 << " mm ("
               << (mine / expected - 1) * 100 << " %)\n";
-    EXPECT_NEAR(mine, expected, 0.05 * expected) << bone;
+    if (std::find(bones.begin(), bones.end(), bone) != bones.end()) {
+      EXPECT_NEAR(mine, expected, tolerance * expected) << bone;
+    }
   }
+}
+
+const std::vector<std::string>& AllLongBones() {
+  static const std::vector<std::string> bones = [] {
+    std::vector<std::string> names;
+    for (const auto& [bone, asf] : Cmu01LongBones()) names.push_back(bone);
+    return names;
+  }();
+  return bones;
 }
 
 // Clustering and the soft-tissue merge from the file's identities, against what the 41-marker
@@ -302,14 +416,16 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 }
 
 // Not met: the long bones of 01_01 against 01.asf (2026-12-15, from the file's labels and from
-// shuffled clouds alike): tibias 424 and 433 mm (+0.3 %, +2.1 %), femurs 454 and 452 mm (+12 %,
-// +8 %), humeri 357 and 368 mm (+27 %, +24 %), radii not measured (the wrists barely move: no
-// hand bone, so no wrist joint). Against Vicon's own joint centres (01.asf posed by frame 0 of
-// 01_01.amc, ASF y up = C3D z; the ankles agree within 20 mm) the hips are 37-39 mm high, the
-// knees 66-82 mm lateral (the knee hinge's centre 20-24 mm from the lateral knee marker, not
-// mid-knee) and the shoulders about 125 mm medial (a ball joint the arms swing about one axis,
-// left free along it). Those are the joint fits' (joint_estimation), not the structure's or the
-// naming's.
+// shuffled clouds alike): tibias 420 and 433 mm (-0.7 %, +2.1 %), femurs 453 and 450 mm (+12 %,
+// +7 %), humeri 307 and 337 mm (+9 %, +14 %; 357 and 368 before the one-axis rule), radii not
+// measured (the wrists barely move: no hand bone, so no wrist joint). Against Vicon's own joint
+// centres (01.asf posed by 01_01.amc every 50th frame, ASF y up = C3D z, aligned on the ankles,
+// which then agree within 10-28 mm): the hips 35 and 19 mm high and 37 and 24 mm forward, the
+// knees 75 and 68 mm lateral (no knee passes the hinge test: its second rotation spread is 0.39
+// and 0.43 of its first, the thighs and shanks being framed by two markers and joint centres),
+// the elbows 56 and 58 mm lateral, the shoulders 57 and 54 mm lateral (in the plane of their
+// elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
+// structure's or the naming's.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -320,7 +436,7 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   std::cout << TreeWithLabels(c.value(), file->labels);
   PrintJointsAtRest(c.value(), file->labels);
   EXPECT_TRUE(c->summary.naming.matched);
-  ExpectLongBonesMatchTheAsf(c->skeleton);
+  ExpectLongBonesMatchTheAsf(c->skeleton, AllLongBones());
 }
 
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
@@ -343,8 +459,39 @@ TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
   EXPECT_EQ(report["template_covers"]["Hips"].size(), 2u) << report["template_covers"].dump();
 }
 
-// Not met: from shuffled clouds, the lengths of the test above (see DISABLED_Cmu0101FromFileLabels
-// for the figures and where the joint centres are off).
+// From shuffled clouds, what is met of 01_01's long bones against 01.asf: the tibias within 5 %
+// (420 and 433 mm, -0.7 % and +2.1 %). The humeri are within 15 % (307 and 337 mm, +9 % and
+// +14 %) since the shoulders, which the arms swing about one axis only, are put on that axis in
+// the plane of the elbow (one_axis_joints.h); they were 357 and 368 mm (+27 %, +24 %) with the
+// centres left where the fit's prior put them, about 120 and 80 mm medial. The report says so.
+TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  ASSERT_TRUE(c->summary.naming.matched);
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftLowerLeg", "RightLowerLeg"});
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperArm", "RightUpperArm"}, 0.15);
+  const OneAxisJointsSummary& one_axis = c->summary.local_frames.one_axis;
+  for (const auto& w : one_axis.warnings) std::cout << "one axis: " << w << "\n";
+  EXPECT_GE(one_axis.placed, 2);
+  EXPECT_EQ(one_axis.warnings.size(), static_cast<size_t>(one_axis.placed));
+}
+
+// Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 453 and
+// 450 mm (+12 %, +7 %), humeri 307 and 337 mm (+9 %, +14 %), radii not measured (no hand bone).
+// Against 01.asf posed by 01_01.amc (every 50th frame, ASF y up = C3D z, aligned on the ankles)
+// the hips are 35 and 19 mm high and 37 and 24 mm forward, the shoulders 27 and 28 mm high: each
+// centre lies too far from its child's markers. The hips' parent frame decides much of it: in
+// the whole trunk's frame they are 53 and 45 mm high (thighs 471 mm), in the pelvis piece's
+// (local_joint_frames.h) 35 and 19. A parent frame that turns against the child's swing (a
+// spine that bends as the hips flex) moves the fitted centre towards the frame's markers by
+// k / (1 + k) of its distance from them, k the fraction of the swing the frame takes; one that
+// turns with it (shoulder markers on the trunk bone) moves it away from them, by k / (1 - k). A
+// likely cause of both, not yet shown: a frame of the parent's markers that stay put as the
+// child swings is the fix to try.
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
@@ -353,7 +500,8 @@ TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   PrintSummary(c.value());
   EXPECT_TRUE(c->summary.naming.matched);
-  ExpectLongBonesMatchTheAsf(c->skeleton);
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperLeg", "RightUpperLeg", "LeftUpperArm",
+                                           "RightUpperArm", "LeftLowerArm", "RightLowerArm"});
 }
 
 // 85_02: 810 frames (6.8 s) of the subject of 85_12 is refused, loudly. The short trial does not

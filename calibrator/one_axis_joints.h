@@ -8,6 +8,9 @@
 // child's far end (its one child joint, else the centroid of its markers), averaged over every
 // frame. The limb then swings in a plane through its own joints, and its length is the distance
 // of its far end from the axis. Each joint placed so is warned: "moved about one axis only".
+// On 01_01 the shoulders (spreads 19.8 / 4.9 / 3.4 and 16.8 / 2.8 / 2.4 degrees) moved 178 and
+// 140 mm laterally into the planes of their elbows: humeri 357 and 368 mm -> 307 and 337 (01.asf
+// 281 and 296). The studio's gym bodies keep their model joint RMS (5.8, 7.0, 5.0, 5.7, 5.4 mm).
 //
 // Joints already placed on their axis as hinges (JointEstimate::hinge) are left alone.
 #pragma once

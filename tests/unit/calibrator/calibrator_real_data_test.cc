@@ -6,7 +6,8 @@
 // structure and joints, parameters, naming) are measured on their own: trusting the labels is
 // legitimate for testing those steps, and only for that; the calibrator itself never sees labels.
 // From shuffled point clouds (the order of the points changed in every frame) the whole pipeline
-// runs as a user would run it.
+// runs as a user would run it. The rule for joints that turned about one axis only
+// (one_axis_joints.h), which 01_01's shoulders need, is first checked here on exact ground truth.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>

@@ -490,9 +490,10 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
 // (local_joint_frames.h) 35 and 19. A parent frame that turns against the child's swing (a
 // spine that bends as the hips flex) moves the fitted centre towards the frame's markers by
 // k / (1 + k) of its distance from them, k the fraction of the swing the frame takes; one that
-// turns with it (shoulder markers on the trunk bone) moves it away from them, by k / (1 - k). A
-// likely cause of both, not yet shown: a frame of the parent's markers that stay put as the
-// child swings is the fix to try.
+// turns with it (a chest whose markers ride with the shoulder girdle) moves it away from them, by
+// k / (1 - k). Solved alone in part of the trunk's markers: the left shoulder is 85 mm high in
+// the chest's six, 27 in the whole trunk's; the hips 31 and 26 mm high in the four waist markers'.
+// A likely cause, not yet shown; even the waist markers leave the hips some 30 mm high.
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);

@@ -19,3 +19,6 @@ mocap_add_test(NAME calibrator_demo_take_test SOURCES calibrator_demo_take_test.
 
 mocap_add_test(NAME calibrator_template_test SOURCES template_matching_test.cc
   LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_one_axis_joints_test SOURCES one_axis_joints_test.cc
+  LIBS mocap_calibrator)

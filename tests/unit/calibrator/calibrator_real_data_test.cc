@@ -9,7 +9,9 @@
 // runs as a user would run it.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <random>
@@ -128,14 +130,27 @@ const std::map<std::string, double>& Cmu01LongBones() {
   return asf;
 }
 
-void ExpectLongBonesMatchTheAsf(const model::Skeleton& s) {
+// Each of `bones` within `tolerance` (a fraction) of its 01.asf length; every long bone printed.
+void ExpectLongBonesMatchTheAsf(const model::Skeleton& s, const std::vector<std::string>& bones,
+                                double tolerance = 0.05) {
   for (const auto& [bone, asf] : Cmu01LongBones()) {
     const double expected = asf / 0.45 * 0.0254;
     const double mine = BoneLength(s, bone);
     std::cout << bone << ": " << mine * 1000 << " mm, 01.asf " << expected * 1000 << " mm ("
               << (mine / expected - 1) * 100 << " %)\n";
-    EXPECT_NEAR(mine, expected, 0.05 * expected) << bone;
+    if (std::find(bones.begin(), bones.end(), bone) != bones.end()) {
+      EXPECT_NEAR(mine, expected, tolerance * expected) << bone;
+    }
   }
+}
+
+const std::vector<std::string>& AllLongBones() {
+  static const std::vector<std::string> bones = [] {
+    std::vector<std::string> names;
+    for (const auto& [bone, asf] : Cmu01LongBones()) names.push_back(bone);
+    return names;
+  }();
+  return bones;
 }
 
 // Clustering and the soft-tissue merge from the file's identities, against what the 41-marker
@@ -302,14 +317,16 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 }
 
 // Not met: the long bones of 01_01 against 01.asf (2026-12-15, from the file's labels and from
-// shuffled clouds alike): tibias 424 and 433 mm (+0.3 %, +2.1 %), femurs 454 and 452 mm (+12 %,
-// +8 %), humeri 357 and 368 mm (+27 %, +24 %), radii not measured (the wrists barely move: no
-// hand bone, so no wrist joint). Against Vicon's own joint centres (01.asf posed by frame 0 of
-// 01_01.amc, ASF y up = C3D z; the ankles agree within 20 mm) the hips are 37-39 mm high, the
-// knees 66-82 mm lateral (the knee hinge's centre 20-24 mm from the lateral knee marker, not
-// mid-knee) and the shoulders about 125 mm medial (a ball joint the arms swing about one axis,
-// left free along it). Those are the joint fits' (joint_estimation), not the structure's or the
-// naming's.
+// shuffled clouds alike): tibias 420 and 433 mm (-0.7 %, +2.1 %), femurs 453 and 450 mm (+12 %,
+// +7 %), humeri 307 and 337 mm (+9 %, +14 %; 357 and 368 before the one-axis rule), radii not
+// measured (the wrists barely move: no hand bone, so no wrist joint). Against Vicon's own joint
+// centres (01.asf posed by 01_01.amc every 50th frame, ASF y up = C3D z, aligned on the ankles,
+// which then agree within 10-28 mm): the hips 35 and 19 mm high and 37 and 24 mm forward, the
+// knees 75 and 68 mm lateral (no knee passes the hinge test: its second rotation spread is 0.39
+// and 0.43 of its first, the thighs and shanks being framed by two markers and joint centres),
+// the elbows 56 and 58 mm lateral, the shoulders 57 and 54 mm lateral (in the plane of their
+// elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
+// structure's or the naming's.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -320,7 +337,7 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   std::cout << TreeWithLabels(c.value(), file->labels);
   PrintJointsAtRest(c.value(), file->labels);
   EXPECT_TRUE(c->summary.naming.matched);
-  ExpectLongBonesMatchTheAsf(c->skeleton);
+  ExpectLongBonesMatchTheAsf(c->skeleton, AllLongBones());
 }
 
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
@@ -343,8 +360,40 @@ TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
   EXPECT_EQ(report["template_covers"]["Hips"].size(), 2u) << report["template_covers"].dump();
 }
 
-// Not met: from shuffled clouds, the lengths of the test above (see DISABLED_Cmu0101FromFileLabels
-// for the figures and where the joint centres are off).
+// From shuffled clouds, what is met of 01_01's long bones against 01.asf: the tibias within 5 %
+// (420 and 433 mm, -0.7 % and +2.1 %). The humeri are within 15 % (307 and 337 mm, +9 % and
+// +14 %) since the shoulders, which the arms swing about one axis only, are put on that axis in
+// the plane of the elbow (one_axis_joints.h); they were 357 and 368 mm (+27 %, +24 %) with the
+// centres left where the fit's prior put them, about 120 and 80 mm medial. The report says so.
+TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  PrintSummary(c.value());
+  ASSERT_TRUE(c->summary.naming.matched);
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftLowerLeg", "RightLowerLeg"});
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperArm", "RightUpperArm"}, 0.15);
+  const OneAxisJointsSummary& one_axis = c->summary.local_frames.one_axis;
+  for (const auto& w : one_axis.warnings) std::cout << "one axis: " << w << "\n";
+  EXPECT_GE(one_axis.placed, 2);
+  EXPECT_EQ(one_axis.warnings.size(), static_cast<size_t>(one_axis.placed));
+}
+
+// Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 453 and
+// 450 mm (+12 %, +7 %), humeri 307 and 337 mm (+9 %, +14 %), radii not measured (no hand bone).
+// Against 01.asf posed by 01_01.amc (every 50th frame, ASF y up = C3D z, aligned on the ankles)
+// the hips are 35 and 19 mm high and 37 and 24 mm forward, the shoulders 27 and 28 mm high: each
+// centre lies too far from its child's markers. The hips' parent frame decides much of it: in
+// the whole trunk's frame they are 53 and 45 mm high (thighs 471 mm), in the pelvis piece's
+// (local_joint_frames.h) 35 and 19. A parent frame that turns against the child's swing (a
+// spine that bends as the hips flex) moves the fitted centre towards the frame's markers by
+// k / (1 + k) of its distance from them, k the fraction of the swing the frame takes; one that
+// turns with it (a chest whose markers ride with the shoulder girdle) moves it away from them, by
+// k / (1 - k). Solved alone in part of the trunk's markers: the left shoulder is 85 mm high in
+// the chest's six, 27 in the whole trunk's; the hips 31 and 26 mm high in the four waist markers'.
+// A likely cause, not yet shown; even the waist markers leave the hips some 30 mm high.
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
@@ -353,7 +402,8 @@ TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   PrintSummary(c.value());
   EXPECT_TRUE(c->summary.naming.matched);
-  ExpectLongBonesMatchTheAsf(c->skeleton);
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperLeg", "RightUpperLeg", "LeftUpperArm",
+                                           "RightUpperArm", "LeftLowerArm", "RightLowerArm"});
 }
 
 // 85_02: 810 frames (6.8 s) of the subject of 85_12 is refused, loudly. The short trial does not

@@ -101,6 +101,23 @@ class TrackJoiner {
   // Whether b is the mirror image of a relative to their common rigid partners (left and right
   // markers placed symmetrically about a plane keep every distance, not their handedness).
   bool Mirrored(int a, int b, const Evidence& e) const;
+  // Whether the tracks `mb` (seen from frame `first_b`) are the mirror image of the tracks `ma`
+  // (seen until frame `end_a`) they are matched with one by one; false when fewer than four or
+  // nearly in a plane (no handedness), or not all seen within `max_gap` frames of the gap.
+  bool GroupMirrored(const std::vector<int>& ma, const std::vector<int>& mb, int end_a,
+                     int first_b, int max_gap) const;
+  // The frame nearest the gap, from `from` stepping by `step` for up to `max_gap` frames, where
+  // every track of `g` is seen, and their positions there; -1 when there is none.
+  int Snapshot(const std::vector<int>& g, int from, int step, int max_gap,
+               std::vector<Eigen::Vector3d>* p) const;
+  // How far the tracks `mb` (first seen in frame `fb` at `pb`) are from where the tracks `ma`
+  // (last seen in frame `fa` at `pa`) would be had they moved with the nearest rigid group of
+  // other markers seen in both frames (mean over the tracks, metres); infinity without one. A
+  // bone that turns across a gap moves little relative to its neighbour; the same markers
+  // matched the wrong way round (a symmetric head turned half round) move by the bone's size.
+  double BodyFrameDisplacement(const std::vector<int>& ma, const std::vector<int>& mb, int fa,
+                               const std::vector<Eigen::Vector3d>& pa, int fb,
+                               const std::vector<Eigen::Vector3d>& pb) const;
   // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
   std::vector<int> RigidGroup(int track) const;
   Eigen::Vector3d LastPosition(int track) const;
@@ -324,6 +341,17 @@ double SignedVolume(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
   return (p1 - p0).dot((p2 - p0).cross(p3 - p0));
 }
 
+// The tetrahedron's signed volume over twice its largest face's area: its smallest height, with
+// the handedness as sign. The sign means something only when this is clearly larger than the
+// noise: four markers nearly in a plane (a headband's four) keep every distance when mirrored,
+// and their volume's sign then flips with the noise, however large the tetrahedron is.
+double SignedThickness(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                       const Eigen::Vector3d& p2, const Eigen::Vector3d& p3) {
+  const double face = std::max({(p2 - p1).cross(p3 - p1).norm(), (p2 - p0).cross(p3 - p0).norm(),
+                                (p1 - p0).cross(p3 - p0).norm(), (p1 - p0).cross(p2 - p0).norm()});
+  return face > 0 ? SignedVolume(p0, p1, p2, p3) / face : 0.0;
+}
+
 }  // namespace
 
 bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
@@ -335,14 +363,15 @@ bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
       if (!IsPresent(p)) continue;
       const Eigen::Vector3d q0 = PositionAt(r[0], f), q1 = PositionAt(r[1], f),
                             q2 = PositionAt(r[2], f);
-      if (IsPresent(q0) && IsPresent(q1) && IsPresent(q2)) return SignedVolume(p, q0, q1, q2);
+      if (IsPresent(q0) && IsPresent(q1) && IsPresent(q2)) return SignedThickness(p, q0, q1, q2);
     }
     return 0.0;
   };
   const bool a_first = Last(a) < First(b);
   const int ta = a_first ? a : b, tb = a_first ? b : a;
-  const double significant = std::pow(o_.join_tolerance_m, 3);
-  // The partner triple that spans the most volume with the first track decides.
+  // Clearly off the plane: by more than two distances that agree may differ.
+  const double significant = o_.join_tolerance_m;
+  // The partner triple that the first track is furthest off the plane of decides.
   double best_va = 0, best_vb = 0;
   for (int i = 0; i < e.kept(); ++i)
     for (int j = i + 1; j < e.kept(); ++j)
@@ -359,6 +388,74 @@ bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
          (best_va > 0) != (best_vb > 0);
 }
 
+int TrackJoiner::Snapshot(const std::vector<int>& g, int from, int step, int max_gap,
+                          std::vector<Eigen::Vector3d>* p) const {
+  for (int f = from, n = 0; f >= 0 && f < frame_count_ && n < max_gap; f += step, ++n) {
+    p->clear();
+    for (int t : g) p->push_back(PositionAt(t, f));
+    if (std::all_of(p->begin(), p->end(), [](const auto& q) { return IsPresent(q); })) return f;
+  }
+  return -1;
+}
+
+double TrackJoiner::BodyFrameDisplacement(const std::vector<int>& ma, const std::vector<int>& mb,
+                                          int fa, const std::vector<Eigen::Vector3d>& pa,
+                                          int fb, const std::vector<Eigen::Vector3d>& pb) const {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& q : pa) centre += q / static_cast<double>(pa.size());
+  // Other tracks seen in both frames, nearest the group first.
+  std::vector<std::pair<double, int>> near;
+  for (int i : at_frame_[fa]) {
+    const int r = owner_[i];
+    if (std::find(ma.begin(), ma.end(), r) != ma.end() ||
+        std::find(mb.begin(), mb.end(), r) != mb.end() || !IsPresent(PositionAt(r, fb)))
+      continue;
+    near.push_back({(fragments_[i].positions[fa - fragments_[i].start] - centre).norm(), r});
+  }
+  std::sort(near.begin(), near.end());
+  for (const auto& [distance, r0] : near) {
+    // The nearest track's rigid group, as far as it is seen in both frames.
+    std::vector<int> refs;
+    for (int r : RigidGroup(r0))
+      if (IsPresent(PositionAt(r, fa)) && IsPresent(PositionAt(r, fb))) refs.push_back(r);
+    if (refs.size() < 3) continue;
+    Eigen::Matrix3Xd from(3, refs.size()), to(3, refs.size());
+    for (size_t i = 0; i < refs.size(); ++i) {
+      from.col(i) = PositionAt(refs[i], fa);
+      to.col(i) = PositionAt(refs[i], fb);
+    }
+    const Eigen::Matrix4d motion = Eigen::umeyama(from, to, false);
+    double sum = 0;
+    for (size_t i = 0; i < pa.size(); ++i)
+      sum += ((motion.topLeftCorner<3, 3>() * pa[i] + motion.topRightCorner<3, 1>()) - pb[i]).norm();
+    return sum / static_cast<double>(pa.size());
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+bool TrackJoiner::GroupMirrored(const std::vector<int>& ma, const std::vector<int>& mb,
+                                int end_a, int first_b, int max_gap) const {
+  if (ma.size() < 4) return false;
+  std::vector<Eigen::Vector3d> pa, pb;
+  if (Snapshot(ma, end_a, -1, max_gap, &pa) < 0 || Snapshot(mb, first_b, 1, max_gap, &pb) < 0)
+    return false;
+  // The thickest tetrahedron of the matched points says the handedness.
+  double va = 0, vb = 0;
+  const size_t n = pa.size();
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j)
+      for (size_t q = j + 1; q < n; ++q)
+        for (size_t r = q + 1; r < n; ++r) {
+          const double v = SignedThickness(pa[i], pa[j], pa[q], pa[r]);
+          if (std::abs(v) > std::abs(va)) {
+            va = v;
+            vb = SignedThickness(pb[i], pb[j], pb[q], pb[r]);
+          }
+        }
+  const double significant = o_.join_tolerance_m;
+  return std::abs(va) > significant && std::abs(vb) > significant && (va > 0) != (vb > 0);
+}
+
 int TrackJoiner::GroupRound(int* joins) {
   const int k = static_cast<int>(fragments_.size());
   const int max_gap = static_cast<int>(o_.max_group_gap_s * rate_hz_);
@@ -367,12 +464,21 @@ int TrackJoiner::GroupRound(int* joins) {
     // Mean range disagreement of the matched pairs with the rest of the body (Evidence).
     double range_disagreement;
     double error;
+    // Mean displacement of the matched pairs across the gap in the frame of the nearest rigid
+    // group seen at both ends (BodyFrameDisplacement), metres.
+    double displacement;
     std::vector<std::pair<int, int>> pairs;
   };
   std::vector<GroupJoin> joins_found;
   std::vector<std::vector<int>> groups(k);
   for (int t = 0; t < k; ++t)
     if (alive_[t]) groups[t] = RigidGroup(t);
+  struct Mapping {
+    int matched;
+    double error;
+    std::vector<int> map;
+  };
+  std::vector<Mapping> mappings;
   for (int a = 0; a < k; ++a) {
     if (!alive_[a] || groups[a].size() < 3) continue;
     const int end_a = Last(a);
@@ -388,9 +494,8 @@ int TrackJoiner::GroupRound(int* joins) {
       // marker (never seen together).
       std::vector<int> map(ga.size(), -1);
       map[0] = 0;
-      int best_matched = 0, best_count = 0;
-      double best_error = 0;
-      std::vector<int> best_map;
+      int best_matched = 0;
+      mappings.clear();
       std::vector<char> used(gb.size(), 0);
       used[0] = 1;
       auto consistent = [&](size_t i, size_t j, double* err) {
@@ -400,15 +505,9 @@ int TrackJoiner::GroupRound(int* joins) {
       };
       std::function<void(size_t, int, double)> search = [&](size_t i, int matched, double err) {
         if (i == ga.size()) {
-          if (matched < 3) return;
-          if (matched > best_matched || (matched == best_matched && err < best_error)) {
-            best_count = matched > best_matched ? 1 : best_count + 1;
-            best_matched = matched;
-            best_error = err;
-            best_map = map;
-          } else if (matched == best_matched) {
-            ++best_count;
-          }
+          if (matched < 3 || matched < best_matched) return;
+          best_matched = matched;
+          mappings.push_back({matched, err, map});
           return;
         }
         search(i + 1, matched, err);  // ga[i] unmatched
@@ -431,70 +530,50 @@ int TrackJoiner::GroupRound(int* joins) {
         }
       };
       search(1, 1, 0.0);
-      if (best_matched < 3) continue;
-      // Handedness: a mirror image keeps every distance, not the sign of a volume.
-      std::vector<int> ma, mb;
-      for (size_t i = 0; i < ga.size(); ++i)
-        if (best_map[i] >= 0) {
-          ma.push_back(ga[i]);
-          mb.push_back(gb[best_map[i]]);
-        }
-      bool mirrored = false, chiral = false;
-      if (ma.size() >= 4) {
-        // Positions of the matched tracks in the frame nearest the gap where all are seen.
-        auto snapshot = [&](const std::vector<int>& g, int from, int to, int step,
-                            std::vector<Eigen::Vector3d>* p) {
-          for (int f = from; f != to; f += step) {
-            p->clear();
-            for (int t : g) p->push_back(PositionAt(t, f));
-            if (std::all_of(p->begin(), p->end(), [](const auto& q) { return IsPresent(q); }))
-              return true;
+      // Every mapping that matches the most markers is an option: a shape with a symmetry (three
+      // markers on an isosceles triangle, four nearly on a rectangle) fits several alike, and
+      // only the handedness or the relations to the rest of the body tell them apart.
+      for (const Mapping& m : mappings) {
+        if (m.matched < best_matched) continue;
+        std::vector<int> ma, mb;
+        for (size_t i = 0; i < ga.size(); ++i)
+          if (m.map[i] >= 0) {
+            ma.push_back(ga[i]);
+            mb.push_back(gb[m.map[i]]);
           }
-          return false;
-        };
-        std::vector<Eigen::Vector3d> pa, pb;
-        if (snapshot(ma, end_a, std::max(-1, end_a - max_gap), -1, &pa) &&
-            snapshot(mb, First(b), std::min(frame_count_, First(b) + max_gap), 1, &pb)) {
-          // The most voluminous tetrahedron of the matched points says the handedness.
-          double va = 0, vb = 0;
-          const size_t n = pa.size();
-          for (size_t i = 0; i < n; ++i)
-            for (size_t j = i + 1; j < n; ++j)
-              for (size_t q = j + 1; q < n; ++q)
-                for (size_t r = q + 1; r < n; ++r) {
-                  const double v = SignedVolume(pa[i], pa[j], pa[q], pa[r]);
-                  if (std::abs(v) > std::abs(va)) {
-                    va = v;
-                    vb = SignedVolume(pb[i], pb[j], pb[q], pb[r]);
-                  }
-                }
-          const double significant = std::pow(o_.join_tolerance_m, 3);
-          chiral = std::abs(va) > significant && std::abs(vb) > significant;
-          mirrored = chiral && (va > 0) != (vb > 0);
+        if (GroupMirrored(ma, mb, end_a, First(b), max_gap)) continue;
+        GroupJoin j{m.matched, 0, m.error, std::numeric_limits<double>::infinity(), {}};
+        for (size_t i = 0; i < ma.size(); ++i) {
+          j.pairs.push_back({ma[i], mb[i]});
+          j.range_disagreement += Agreement(ma[i], mb[i]).range_disagreement() / ma.size();
         }
+        std::vector<Eigen::Vector3d> pa, pb;
+        const int fa = Snapshot(ma, end_a, -1, max_gap, &pa);
+        const int fb = Snapshot(mb, First(b), 1, max_gap, &pb);
+        if (fa >= 0 && fb >= 0) j.displacement = BodyFrameDisplacement(ma, mb, fa, pa, fb, pb);
+        options.push_back(std::move(j));
       }
-      // Several equally good mappings (a symmetric shape) are no evidence unless the handedness
-      // of the best one is known to be right.
-      if (mirrored || (best_count > 1 && !chiral)) continue;
-      GroupJoin j{best_matched, 0, best_error, {}};
-      for (size_t i = 0; i < ma.size(); ++i) {
-        j.pairs.push_back({ma[i], mb[i]});
-        j.range_disagreement += Agreement(ma[i], mb[i]).range_disagreement() / ma.size();
-      }
-      options.push_back(std::move(j));
     }
-    // A shape with a proper symmetry (four markers on a rectangle turned half round) matches
-    // several reappearing groups alike; only the relations to the rest of the body, or nothing,
-    // tell them apart.
-    std::sort(options.begin(), options.end(), [](const GroupJoin& x, const GroupJoin& y) {
-      if (x.matched != y.matched) return x.matched > y.matched;
-      return x.range_disagreement < y.range_disagreement;
-    });
     if (options.empty()) continue;
-    if (options.size() > 1 && options[1].matched == options[0].matched &&
-        options[1].range_disagreement < options[0].range_disagreement + o_.group_range_margin)
-      continue;
-    if (options[0].range_disagreement > o_.max_range_contradiction) continue;
+    int most = 0;
+    for (const GroupJoin& j : options) most = std::max(most, j.matched);
+    std::erase_if(options, [&](const GroupJoin& j) { return j.matched < most; });
+    // The option that moved least relative to the body across the gap, when the others moved
+    // clearly more (a limb or head turns within a second, it does not swap its markers round);
+    // else the one that fits the rest of the body clearly best.
+    auto by = [&](auto key) {
+      std::sort(options.begin(), options.end(),
+                [&](const GroupJoin& x, const GroupJoin& y) { return key(x) < key(y); });
+    };
+    by([](const GroupJoin& j) { return j.displacement; });
+    bool clear = options.size() == 1 || (std::isfinite(options[0].displacement) &&
+                                         options[1].displacement >= 2 * options[0].displacement);
+    if (!clear) {
+      by([](const GroupJoin& j) { return j.range_disagreement; });
+      clear = options[1].range_disagreement >=
+              options[0].range_disagreement + o_.group_range_margin;
+    }
+    if (!clear || options[0].range_disagreement > o_.max_range_contradiction) continue;
     joins_found.push_back(std::move(options[0]));
   }
   std::sort(joins_found.begin(), joins_found.end(), [](const GroupJoin& x, const GroupJoin& y) {
@@ -771,6 +850,7 @@ int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
   }
   return cuts;
 }
+
 
 LabelledSequence JoinFragments(std::vector<Fragment> fragments, int frame_count, double rate_hz,
                                const MarkerLabellingOptions& options,

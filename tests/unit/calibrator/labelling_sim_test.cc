@@ -97,6 +97,8 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
   if (!labelled.ok()) return score;
   score.tracks = labelled->marker_count();
   std::map<int, int> tracks_of_marker;
+  // Per track: the marker most of its samples belong to (-1: a ghost, -2: no sample).
+  std::vector<int> majority(labelled->marker_count(), -2);
   long long agree = 0, total = 0;
   for (int m = 0; m < labelled->marker_count(); ++m) {
     std::map<int, int> votes;
@@ -110,6 +112,7 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
       return a.second < b.second;
     });
     if (best == votes.end()) continue;
+    majority[m] = best->first;
     if (votes.size() > 1) {
       std::string line = "track " + std::to_string(m) + ":";
       for (const auto& [label, n] : votes)
@@ -125,6 +128,24 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
     for (const auto& [label, n] : votes) total += n;
   }
   for (const auto& [marker, n] : tracks_of_marker) score.split_markers += n > 1;
+  // Where each split marker's tracks lie in time.
+  for (const auto& [marker, n] : tracks_of_marker) {
+    if (n < 2) continue;
+    std::string line = MarkerName(scenario, marker) + " split:";
+    for (int m = 0; m < labelled->marker_count(); ++m) {
+      if (majority[m] != marker) continue;
+      int first = -1, last = -1, seen = 0;
+      for (int f = 0; f < labelled->frame_count; ++f)
+        if (labelled->present(m, f)) {
+          if (first < 0) first = f;
+          last = f;
+          ++seen;
+        }
+      line += " track " + std::to_string(m) + " [" + std::to_string(first) + "-" +
+              std::to_string(last) + "] " + std::to_string(seen);
+    }
+    score.diagnosis += line + "\n";
+  }
   score.purity = total ? double(agree) / total : 0;
   const int64_t present = scenario.summary.marker_samples - scenario.summary.missing_samples;
   score.recall = present ? double(agree) / present : 0;
@@ -200,23 +221,35 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
   return name;
 }
 
+// Met: one track per marker, purity above 0.999 (2026-12-15: no-left-arm seed 5, 35 tracks for
+// 35 markers, purity 0.99995; it had 37 tracks, 0.99721, while the handedness test took the sign
+// of a volume as meaningful however flat the tetrahedron: the headband's four markers lie nearly
+// in a plane, their sign flips with the noise, and right joins of the head were refused as
+// mirror images).
+INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym, ::testing::Values(Case{"no-left-arm", 5}), CaseName);
+
 // Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed
-// 2: 44, 0.99936; seed 4: 45, 0.99301; upper seed 3: 37 for 27, 0.99934; no-left-arm seed 5: 37
-// for 35, 0.99721; random seed 6: 59 for 51, 0.98674; the demo's take (seed 7, 10 % occlusion,
-// above): 43 for 41, 0.99993. Before the cut of swapped fragments and the stricter
-// single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708
-// (demo 0.99859). Before the minimum-cost association, the speed gate, the 3-frame coasting and
-// the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986,
-// 0.961 (and before the group, handedness and range evidence: 61, 52, 58, 50, 43, 69 tracks and
-// 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: markers close together on one bone
-// (the wrist pair, the foot's toe and fifth metatarsal) that reappear with one rigid partner
-// each, ghosts that follow a marker for 0.15 s or more, and studio phases where most of the body
-// is hidden at once (upper seed 3 sees 4 of 27 markers for a while). Kept, disabled, as the open
-// requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// 2: 43, 0.99936; seed 4: 44, 0.99421; upper seed 3: 31 for 27, 0.99746; random seed 6: 56 for
+// 51, 0.98705; the demo's take (seed 7, 10 % occlusion, above): 43 for 41, 0.99993. Before the
+// handedness test asked for a tetrahedron thicker than the join tolerance: 45, 44, 45, 37, 59
+// tracks and 0.99984, 0.99936, 0.99301, 0.99934, 0.98674. Before the cut of swapped fragments and
+// the stricter single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984,
+// 0.99828, 0.99301, 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost
+// association, the speed gate, the 3-frame coasting and the rival-marker test: 49, 48, 50, 50,
+// 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986, 0.961 (and before the group, handedness
+// and range evidence: 61, 52, 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976,
+// 0.956). What is left, measured: fragments that carry a few samples of a ghost or of the next
+// marker, so they overlap the marker's own track by a few frames and can never join it (the
+// demo's LFIN, seed 2's RFRM with 46 RFIN samples); the wrist pair, equidistant from every
+// partner, where a piece of one is a rival for the other (seed 4, the demo's LWRB); phases where
+// most of the body is hidden at once (seed 1's head, whose four markers vanish for 0.75 s while
+// no rigid group near it is seen either, so nothing tells the right mapping of the nearly
+// symmetric band from the one turned half round). Kept, disabled, as the open requirement of
+// skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
                                            Case{"full41", 2}, Case{"full41", 4}, Case{"upper", 3},
-                                           Case{"no-left-arm", 5}, Case{"random", 6}),
+                                           Case{"random", 6}),
                          CaseName);
 
 }  // namespace

@@ -23,6 +23,12 @@ struct PairStats {
     min = std::min(min, static_cast<float>(d));
     max = std::max(max, static_cast<float>(d));
   }
+  // Takes back one distance Add()ed before; the extremes stay (they only widen ranges).
+  void Remove(double d) {
+    n -= 1;
+    sum -= d;
+    sum2 -= d * d;
+  }
   void Add(const PairStats& o) {
     n += o.n;
     sum += o.sum;
@@ -92,6 +98,13 @@ class TrackJoiner {
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
   void Merge(int into, int from);
+  // Frames in which the fragments of a and b both lie (coasting frames included).
+  int SharedSpan(int a, int b) const;
+  // Before a and b are joined: in every frame both were seen, the sample farther from the
+  // distances to the rigid partners `e` found is dropped (a ghost the tracker followed).
+  void DropSharedSamples(int a, int b, const Evidence& e);
+  // Removes fragment m's sample in frame f from the statistics and the fragment.
+  void DropSample(int m, int f);
   Eigen::Vector3d FirstPosition(int track) const;
   // Position of `track` in frame f, MissingPoint() when it was not seen.
   Eigen::Vector3d PositionAt(int track, int f) const;
@@ -224,6 +237,73 @@ void TrackJoiner::Merge(int into, int from) {
   alive_[from] = 0;
 }
 
+int TrackJoiner::SharedSpan(int a, int b) const {
+  int shared = 0;
+  for (const Interval& x : intervals_[a])
+    for (const Interval& y : intervals_[b])
+      shared += std::max(0, std::min(x.last, y.last) - std::max(x.first, y.first) + 1);
+  return shared;
+}
+
+void TrackJoiner::DropSample(int m, int f) {
+  Fragment& fr = fragments_[m];
+  const Eigen::Vector3d p = fr.positions[f - fr.start];
+  std::vector<int>& here = at_frame_[f];
+  for (int i : here) {
+    if (i == m) continue;
+    const double d = (fragments_[i].positions[f - fragments_[i].start] - p).norm();
+    PairStats& s = S(owner_[m], owner_[i]);
+    s.Remove(d);
+    S(owner_[i], owner_[m]) = s;
+  }
+  here.erase(std::find(here.begin(), here.end(), m));
+  fr.positions[f - fr.start] = MissingPoint();
+  // A fragment starts and ends with a seen sample (FirstPosition, LastPosition).
+  while (!fr.positions.empty() && !IsPresent(fr.positions.front())) {
+    fr.positions.erase(fr.positions.begin());
+    ++fr.start;
+  }
+  while (!fr.positions.empty() && !IsPresent(fr.positions.back())) fr.positions.pop_back();
+}
+
+void TrackJoiner::DropSharedSamples(int a, int b, const Evidence& e) {
+  if (SharedSpan(a, b) == 0) return;
+  // How far a sample in frame f is from the joined track's mean distances to the partners.
+  auto misfit = [&](const Eigen::Vector3d& p, int f) {
+    double sum = 0;
+    for (int i = 0; i < e.kept(); ++i) {
+      const int r = e.supporters[i];
+      const Eigen::Vector3d q = PositionAt(r, f);
+      if (!IsPresent(q)) continue;
+      PairStats both = S(a, r);
+      both.Add(S(b, r));
+      sum += std::abs((p - q).norm() - both.mean());
+    }
+    return sum;
+  };
+  for (int ma : std::vector<int>(members_[a]))
+    for (int mb : std::vector<int>(members_[b])) {
+      const int first = std::max(fragments_[ma].start, fragments_[mb].start);
+      const int last = std::min(fragments_[ma].end(), fragments_[mb].end());
+      for (int f = first; f <= last; ++f) {
+        if (f < fragments_[ma].start || f > fragments_[ma].end() || f < fragments_[mb].start ||
+            f > fragments_[mb].end())
+          continue;
+        const Eigen::Vector3d pa = fragments_[ma].positions[f - fragments_[ma].start];
+        const Eigen::Vector3d pb = fragments_[mb].positions[f - fragments_[mb].start];
+        if (!IsPresent(pa) || !IsPresent(pb)) continue;
+        if (misfit(pa, f) <= misfit(pb, f)) DropSample(mb, f);
+        else DropSample(ma, f);
+      }
+    }
+  // Fragments emptied by the drops leave their tracks; the others' spans shrank.
+  for (int t : {a, b}) {
+    std::erase_if(members_[t], [&](int m) { return fragments_[m].positions.empty(); });
+    intervals_[t].clear();
+    for (int m : members_[t]) intervals_[t].push_back({fragments_[m].start, fragments_[m].end()});
+  }
+}
+
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
@@ -245,8 +325,13 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
     for (int b = a + 1; b < k; ++b) {
-      if (!alive_[b] || !Disjoint(a, b)) continue;
+      if (!alive_[b]) continue;
+      // A few shared frames are a ghost the tracker followed before (or after) the marker;
+      // well-supported joins may drop it.
+      const int shared = Disjoint(a, b) ? 0 : SharedSpan(a, b);
+      if (shared > o_.max_shared_frames) continue;
       const Evidence e = Agreement(a, b);
+      if (shared > 0 && e.support < o_.min_join_support) continue;
       if (RigidJoinAcceptable(a, b, e, min_support))
         candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
     }
@@ -287,6 +372,7 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     if (touched[j.a] || touched[j.b]) continue;
     if (ambiguous(j)) continue;
     touched[j.a] = touched[j.b] = 1;
+    DropSharedSamples(j.a, j.b, Agreement(j.a, j.b));
     Merge(j.a, j.b);
     ++made;
   }
@@ -468,6 +554,8 @@ int TrackJoiner::GroupRound(int* joins) {
     // group seen at both ends (BodyFrameDisplacement), metres.
     double displacement;
     std::vector<std::pair<int, int>> pairs;
+    // Largest distance between the group's markers, metres.
+    double extent = 0;
   };
   std::vector<GroupJoin> joins_found;
   std::vector<std::vector<int>> groups(k);
@@ -550,7 +638,11 @@ int TrackJoiner::GroupRound(int* joins) {
         std::vector<Eigen::Vector3d> pa, pb;
         const int fa = Snapshot(ma, end_a, -1, max_gap, &pa);
         const int fb = Snapshot(mb, First(b), 1, max_gap, &pb);
-        if (fa >= 0 && fb >= 0) j.displacement = BodyFrameDisplacement(ma, mb, fa, pa, fb, pb);
+        if (fa >= 0 && fb >= 0) {
+          j.displacement = BodyFrameDisplacement(ma, mb, fa, pa, fb, pb);
+          for (const auto& p : pa)
+            for (const auto& q : pa) j.extent = std::max(j.extent, (p - q).norm());
+        }
         options.push_back(std::move(j));
       }
     }
@@ -565,15 +657,22 @@ int TrackJoiner::GroupRound(int* joins) {
       std::sort(options.begin(), options.end(),
                 [&](const GroupJoin& x, const GroupJoin& y) { return key(x) < key(y); });
     };
+    // A group that kept its place relative to its neighbour is strong evidence, so the ranges
+    // may then disagree as much as for a join by one partner: a limb swung through new poses
+    // after its dropout.
     by([](const GroupJoin& j) { return j.displacement; });
-    bool clear = options.size() == 1 || (std::isfinite(options[0].displacement) &&
-                                         options[1].displacement >= 2 * options[0].displacement);
+    const bool kept_place =
+        options[0].displacement < 0.5 * options[0].extent &&
+        (options.size() == 1 || options[1].displacement >= 2 * options[0].displacement);
+    bool clear = kept_place;
     if (!clear) {
       by([](const GroupJoin& j) { return j.range_disagreement; });
-      clear = options[1].range_disagreement >=
-              options[0].range_disagreement + o_.group_range_margin;
+      clear = options.size() == 1 || options[1].range_disagreement >=
+                                         options[0].range_disagreement + o_.group_range_margin;
     }
-    if (!clear || options[0].range_disagreement > o_.max_range_contradiction) continue;
+    const double max_range = kept_place ? o_.weak_join_max_range_contradiction
+                                 : o_.max_range_contradiction;
+    if (!clear || options[0].range_disagreement > max_range) continue;
     joins_found.push_back(std::move(options[0]));
   }
   std::sort(joins_found.begin(), joins_found.end(), [](const GroupJoin& x, const GroupJoin& y) {
@@ -822,7 +921,19 @@ int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
     const Fragment& fr = all[i];
     if (static_cast<int>(fr.positions.size()) < 2 * o.min_overlap_frames) continue;
     for (int f = fr.start + 1; f < fr.end(); ++f) {
-      if (IsPresent(fr.positions[f - fr.start])) continue;
+      if (IsPresent(fr.positions[f - fr.start])) {
+        // A jump between two seen frames: the tracker may have changed points without a gap
+        // (a ghost sitting where the marker reappeared, the next marker taking over where this
+        // one vanished); examined as an empty gap before frame f.
+        if (f < fr.start + 2) continue;
+        const Eigen::Vector3d& p0 = fr.positions[f - 2 - fr.start];
+        const Eigen::Vector3d& p1 = fr.positions[f - 1 - fr.start];
+        const Eigen::Vector3d& p2 = fr.positions[f - fr.start];
+        if (IsPresent(p0) && IsPresent(p1) && (p2 - 2 * p1 + p0).norm() > o.swap_jump_m &&
+            IsSwap(all, i, f, f - 1, at_frame, o, &sides, &touched))
+          cut_at[i].push_back(f);
+        continue;
+      }
       int g1 = f;
       while (!IsPresent(fr.positions[g1 + 1 - fr.start])) ++g1;
       if (IsSwap(all, i, f, g1, at_frame, o, &sides, &touched)) cut_at[i].push_back(g1 + 1);

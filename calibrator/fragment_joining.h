@@ -31,7 +31,8 @@ struct Fragment {
 // Cuts fragments where the frame-to-frame tracker, coasting through a dropout, took up another
 // marker that appeared near its prediction (a heel passing a knee): across such a gap no marker
 // rigid with the fragment on one side keeps its distance on the other, while the old partners'
-// distances jump. Returns the number of cuts. A cut that was not needed costs little: pass 2
+// distances jump; and, by the same test, where a fragment jumps between two seen frames (a ghost
+// where the marker reappeared, a neighbour taken over without a gap). Returns the number of cuts. A cut that was not needed costs little: pass 2
 // rejoins the pieces on the evidence of their rigid partners.
 int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
                const MarkerLabellingOptions& options);

@@ -49,6 +49,11 @@ struct MarkerLabellingOptions {
   // while a fragment that ends is rejoined in pass 2 on the evidence of its rigid partners (on
   // the studio's gym sets 8 frames gave 0.9957 pass-1 purity, 3 frames 0.9988).
   int max_coast_frames = 3;
+  // A fragment whose position jumps by more than this between two seen frames (its second
+  // difference, metres) is examined for a swap there as across a gap (see CutAtSwaps): at 120 Hz
+  // a limb's acceleration gives a few millimetres, a ghost or a neighbouring marker taken up
+  // without a gap centimetres.
+  double swap_jump_m = 0.01;
   // Fragments shorter than this are ghosts or flicker and are discarded (0.15 s at 120 Hz: a
   // reflection can follow a body point for a few frames and look like a marker meanwhile).
   int min_fragment_frames = 18;
@@ -76,6 +81,11 @@ struct MarkerLabellingOptions {
   // of its sides with an error below the join's times this ratio plus this margin (metres).
   double ambiguity_ratio = 2.0;
   double ambiguity_margin_m = 0.001;
+  // Frames two tracks may share and still be joined by rigid partners (at least
+  // `min_join_support` of them): a ghost that follows a marker for a few frames hands its track
+  // over to the marker, so the track starts beside the marker's own (the studio's ghosts live up
+  // to 0.1 s). In the shared frames the sample that fits the partners' distances is kept.
+  int max_shared_frames = 12;
   // Rigid partners that must agree before two fragments are joined.
   int min_join_support = 2;
   // Fraction of compared ranges that may disagree for a join that only one rigid partner

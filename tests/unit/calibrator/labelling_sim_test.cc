@@ -221,34 +221,39 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
   return name;
 }
 
-// Met: one track per marker, purity above 0.999 (2026-12-15: no-left-arm seed 5, 35 tracks for
+// Met: one track per marker, purity above 0.999 (2026-12-15). no-left-arm seed 5: 35 tracks for
 // 35 markers, purity 0.99995; it had 37 tracks, 0.99721, while the handedness test took the sign
-// of a volume as meaningful however flat the tetrahedron: the headband's four markers lie nearly
+// of a volume as meaningful however flat the tetrahedron (the headband's four markers lie nearly
 // in a plane, their sign flips with the noise, and right joins of the head were refused as
-// mirror images).
-INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym, ::testing::Values(Case{"no-left-arm", 5}), CaseName);
+// mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as RFRM's middle piece began
+// beside RFRM's own track (a ghost the tracker followed first) and so could never join it, and
+// blocked the later piece as a rival; a join by rigid partners may now drop up to 12 shared
+// frames.
+INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
+                         ::testing::Values(Case{"no-left-arm", 5}, Case{"full41", 2}), CaseName);
 
 // Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed
-// 2: 43, 0.99936; seed 4: 44, 0.99421; upper seed 3: 31 for 27, 0.99746; random seed 6: 56 for
-// 51, 0.98705; the demo's take (seed 7, 10 % occlusion, above): 43 for 41, 0.99993. Before the
-// handedness test asked for a tetrahedron thicker than the join tolerance: 45, 44, 45, 37, 59
-// tracks and 0.99984, 0.99936, 0.99301, 0.99934, 0.98674. Before the cut of swapped fragments and
-// the stricter single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984,
-// 0.99828, 0.99301, 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost
+// 4: 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56 for 51, 0.98469; the
+// demo's take (seed 7, 10 % occlusion, above): 43 for 41, 1.00000. Before the joins over shared
+// frames and the relaxed ranges for a rigid group that kept its place relative to its neighbour
+// across the gap: 45, 44, 31, 56 tracks and 0.99984, 0.99421, 0.99746, 0.98705 (demo 43,
+// 0.99993). Before the handedness test asked for a tetrahedron thicker than the join tolerance:
+// 45, 45, 37, 59 tracks and 0.99984, 0.99301, 0.99934, 0.98674. Before the cut of swapped
+// fragments and the stricter single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and
+// 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost
 // association, the speed gate, the 3-frame coasting and the rival-marker test: 49, 48, 50, 50,
 // 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986, 0.961 (and before the group, handedness
 // and range evidence: 61, 52, 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976,
-// 0.956). What is left, measured: fragments that carry a few samples of a ghost or of the next
-// marker, so they overlap the marker's own track by a few frames and can never join it (the
-// demo's LFIN, seed 2's RFRM with 46 RFIN samples); the wrist pair, equidistant from every
-// partner, where a piece of one is a rival for the other (seed 4, the demo's LWRB); phases where
-// most of the body is hidden at once (seed 1's head, whose four markers vanish for 0.75 s while
-// no rigid group near it is seen either, so nothing tells the right mapping of the nearly
-// symmetric band from the one turned half round). Kept, disabled, as the open requirement of
-// skeleton calibration; run with --gtest_also_run_disabled_tests.
+// 0.956). What is left, measured: the wrist pair, equidistant from every partner, where a piece
+// of one is a rival for the other (seed 4, the demo's LWRB) and pieces carry the other's samples
+// at their ends; phases where most of the body is hidden at once (seed 1's head, whose four
+// markers vanish for 0.75 s while no rigid group near it is seen either, so nothing tells the
+// right mapping of the nearly symmetric band from the one turned half round); in the random set,
+// markers close together whose pieces carry each other's samples at their ends. Kept, disabled,
+// as the open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
-                                           Case{"full41", 2}, Case{"full41", 4}, Case{"upper", 3},
+                                           Case{"full41", 4}, Case{"upper", 3},
                                            Case{"random", 6}),
                          CaseName);
 

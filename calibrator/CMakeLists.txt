@@ -6,6 +6,7 @@ add_library(mocap_calibrator STATIC
   fragment_joining.cc
   frame_assignment.cc
   marker_labelling.cc
+  swap_cutting.cc
   marker_clustering.cc
   bone_motion.cc
   joint_estimation.cc

@@ -2,6 +2,7 @@
 
 #include "calibrator/fragment_joining.h"
 #include "calibrator/frame_assignment.h"
+#include "calibrator/swap_cutting.h"
 
 #include <algorithm>
 #include <cmath>

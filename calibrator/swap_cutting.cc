@@ -92,7 +92,8 @@ int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
         // A jump between two seen frames: the tracker may have changed points without a gap
         // (a ghost sitting where the marker reappeared, the next marker taking over where this
         // one vanished); examined as an empty gap before frame f.
-        if (f < fr.start + 2) continue;
+        // The second difference of the frame after a cut straddles the same jump.
+        if (f < fr.start + 2 || (!cut_at[i].empty() && cut_at[i].back() == f - 1)) continue;
         const Eigen::Vector3d& p0 = fr.positions[f - 2 - fr.start];
         const Eigen::Vector3d& p1 = fr.positions[f - 1 - fr.start];
         const Eigen::Vector3d& p2 = fr.positions[f - fr.start];

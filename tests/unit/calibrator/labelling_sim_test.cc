@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -11,6 +12,7 @@
 
 #include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
+#include "calibrator/swap_cutting.h"
 #include "services/sim/scenario.h"
 
 namespace mocap::calibrator {
@@ -50,6 +52,57 @@ TEST(CalibratorFrameAssignment, SolvesEachGroupAndLeavesTracksWithoutPoints) {
     EXPECT_EQ(a.point_of_track()[3], 2);
     EXPECT_EQ(a.point_of_track()[4], 3);
   }
+}
+
+// Two bones moving apart, three markers each. The tracker followed marker a0 of bone A and, in
+// the frame a0 vanished, took up b0 of bone B without a gap: a0's partners jump across that
+// frame, b0's partners were at other distances before. The fragment is cut there, and only there
+// (a0's and b0's own fragments, and the partners', stay whole).
+TEST(CalibratorSwapCutting, CutsWhereAFragmentJumpsToAnotherMarkerWithoutAGap) {
+  constexpr int kFrames = 300, kSwap = 150;
+  // Bone A turns about the vertical at 1 rad/s, bone B swings to and fro beside it.
+  auto bone_a = [](int f, const Eigen::Vector3d& offset) {
+    const double angle = 1.0 * f / 120.0;
+    Eigen::Vector3d p = offset;
+    p.x() = std::cos(angle) * offset.x() - std::sin(angle) * offset.y();
+    p.y() = std::sin(angle) * offset.x() + std::cos(angle) * offset.y();
+    p.z() += 1.0;
+    return p;
+  };
+  auto bone_b = [](int f, const Eigen::Vector3d& offset) {
+    Eigen::Vector3d p = offset;
+    p.x() += 0.5 + 0.2 * std::sin(f / 60.0);
+    p.y() += 0.4;
+    p.z() += 1.0;
+    return p;
+  };
+  const Eigen::Vector3d a[3] = {{0.3, 0, 0}, {0.4, 0.05, 0.02}, {0.35, -0.06, 0.05}};
+  const Eigen::Vector3d b[3] = {{0, 0, 0}, {0.08, 0.03, -0.04}, {-0.05, 0.07, 0.03}};
+  auto fragment = [&](bool on_a, const Eigen::Vector3d& offset, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f)
+      fr.positions.push_back(on_a ? bone_a(f, offset) : bone_b(f, offset));
+    return fr;
+  };
+  std::vector<Fragment> fragments = {fragment(true, a[1], 0, kFrames - 1),
+                                     fragment(true, a[2], 0, kFrames - 1),
+                                     fragment(false, b[1], 0, kFrames - 1),
+                                     fragment(false, b[2], 0, kFrames - 1),
+                                     fragment(false, b[0], 0, kSwap - 1),
+                                     fragment(true, a[0], kSwap, kFrames - 1)};
+  Fragment swapped = fragment(true, a[0], 0, kSwap - 1);
+  for (int f = kSwap; f < kFrames; ++f) swapped.positions.push_back(bone_b(f, b[0]));
+  fragments.push_back(swapped);
+  const int cuts = CutAtSwaps(&fragments, kFrames, {});
+  EXPECT_EQ(cuts, 1);
+  ASSERT_EQ(fragments.size(), 8u);
+  EXPECT_EQ(fragments[6].start, 0);
+  EXPECT_EQ(fragments[6].end(), kSwap - 1);
+  EXPECT_EQ(fragments[7].start, kSwap);
+  EXPECT_EQ(fragments[7].end(), kFrames - 1);
+  EXPECT_TRUE(fragments[7].positions.front().isApprox(bone_b(kSwap, b[0])));
+  for (int i = 0; i < 6; ++i)
+    EXPECT_EQ(fragments[i].positions.size(), i < 4 ? size_t{kFrames} : size_t{kSwap});
 }
 
 struct LabellingScore {

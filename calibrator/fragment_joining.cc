@@ -67,6 +67,13 @@ class TrackJoiner {
   bool Disjoint(int a, int b) const;
   // Rigid partners that agree and disagree on a and b being one marker.
   Evidence Agreement(int a, int b) const;
+  // The share of the ranges compared for a and b (Evidence::ranges) that disagree while the
+  // first supporting partner's own distance to that marker, over the same frames, kept within
+  // its range or left it on the other side: in a new pose of the bone (a hip flexed for the
+  // only time, while the thigh marker's track was lost) every marker of the bone leaves the
+  // ranges it kept in the rest of the take, its rigid partner too; a marker of another place
+  // leaves them alone.
+  double UnexplainedRangeDisagreement(int a, int b, const Evidence& e) const;
   // Whether evidence `e` is enough to join a and b in a rigidity round.
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
@@ -277,11 +284,61 @@ void TrackJoiner::DropSharedSamples(int a, int b, const Evidence& e) {
   }
 }
 
+double TrackJoiner::UnexplainedRangeDisagreement(int a, int b, const Evidence& e) const {
+  if (e.support == 0 || e.ranges == 0) return e.range_disagreement();
+  const int p = e.supporters[0];
+  // The partner p's distances to r over the frames where track `t`, r and p are all seen.
+  auto partner_distances = [&](int t, int r) {
+    PairStats x;
+    for (int m : members_[t]) {
+      const Fragment& fr = fragments_[m];
+      for (int f = fr.start; f <= fr.end(); ++f) {
+        if (!IsPresent(fr.positions[f - fr.start])) continue;
+        const Eigen::Vector3d qr = PositionAt(r, f), qp = PositionAt(p, f);
+        if (IsPresent(qr) && IsPresent(qp)) x.Add((qp - qr).norm());
+      }
+    }
+    return x;
+  };
+  // Whether `shorter` leaves the range of `longer` (with the slack of Agreement) above, below.
+  auto leaves = [&](const PairStats& shorter, const PairStats& longer, bool* above, bool* below) {
+    const double margin =
+        std::max(o_.range_margin_m, o_.range_margin_fraction * (longer.max - longer.min));
+    *above = shorter.n > 0 && shorter.max > longer.max + margin;
+    *below = shorter.n > 0 && shorter.min < longer.min - margin;
+  };
+  const double rigid = o_.rigid_distance_std_m;
+  int ranges = 0, unexplained = 0;
+  for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
+    if (!alive_[r] || r == a || r == b || r == p) continue;
+    const PairStats& sa = S(a, r);
+    const PairStats& sb = S(b, r);
+    // The relations Agreement compares as ranges.
+    if (sa.n < o_.min_range_frames || sb.n < o_.min_range_frames) continue;
+    if (sa.stddev() < rigid && sb.stddev() < rigid) continue;
+    ++ranges;
+    const bool a_longer = sa.n >= sb.n;
+    bool above, below;
+    leaves(a_longer ? sb : sa, a_longer ? sa : sb, &above, &below);
+    if (!above && !below) continue;
+    // Explained when the partner, over the same frames, left its own range on the same side.
+    const PairStats pa = partner_distances(a, r), pb = partner_distances(b, r);
+    bool p_above, p_below;
+    leaves(a_longer ? pb : pa, a_longer ? pa : pb, &p_above, &p_below);
+    unexplained += !((above && p_above) || (below && p_below));
+  }
+  return ranges ? double(unexplained) / ranges : 0;
+}
+
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
+  // A bone in a new pose (the hip flexed for the only time) leaves the ranges with its partner:
+  // those disagreements are no evidence, and what is left must be as little as for a join that
+  // nothing contradicts.
   if (e.support < o_.min_join_support &&
-      e.range_disagreement() > o_.weak_join_max_range_contradiction)
+      e.range_disagreement() > o_.weak_join_max_range_contradiction &&
+      UnexplainedRangeDisagreement(a, b, e) > o_.max_range_contradiction)
     return false;
   return e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
          (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e);

@@ -7,8 +7,12 @@
 //    a clearly different distance contradicts. Among joins that rigid partners find equally good
 //    (left/right markers placed symmetrically), the relations to the rest of the body decide (the
 //    ranges of distance to non-rigid partners), and a join whose rigid partners see it with the
-//    other handedness (a mirror image) is refused. Well-supported joins may share a few frames
-//    (a ghost the tracker followed before the marker): there the sample that misfits is dropped;
+//    other handedness (a mirror image) is refused. Against a join by one partner count only the
+//    ranges that the partner kept over the same frames: a bone in a pose it took only while one
+//    of its marker's fragments was seen (a hip flexed once) leaves its ranges, on the same side,
+//    with all its markers.
+//    Well-supported joins may share a few frames (a ghost the tracker followed before the
+//    marker): there the sample that misfits is dropped;
 //  - whole rigid groups (a bone whose markers vanished together, e.g. in a limb dropout) matched
 //    by their shape: the distances between them and their handedness; of the mappings that a
 //    shape with a symmetry allows, the one that kept its place relative to the nearest rigid

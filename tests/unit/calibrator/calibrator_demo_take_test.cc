@@ -159,7 +159,15 @@ TEST(CalibratorDemoTake, OneActorSkeletonHasOneModelMarkerPerWornMarker) {
 // clusters (one on its left upper arm, from frames where both arms held still) and LTHI's samples of the hip exercise dropped by the labelling, so LTHI
 // clustered with the pelvis and the shank joined nowhere (44 model markers, a foot on the hips);
 // actor 2 lost the wrist exercise of both finger markers the same way (forearm and hand one
-// bone). With the short pieces kept and merged both skeletons match the studio's.
+// bone). With the short pieces kept and merged both skeletons match the studio's. Then actor 1
+// lost its left leg for 0.9 s (frames 1272-1383) just before the hip exercise: LTHI came back
+// as a 207-frame piece holding the only hip flexion of the take, which the labelling left
+// apart (its one rigid partner, LKNE, agreed, and 21 of 39 ranges to the rest of the body
+// disagreed, as they must in a pose taken once). LTHI's track without that piece clusters with
+// the pelvis or with the knee as the other tracks of the take happen to tip the clustering; on
+// the pelvis the piece passes nowhere near its place and was dropped, no LeftUpperLeg, and the
+// left leg below joined nowhere (refused, 2 of 14 bones). A range that the rigid partner left
+// too, on the same side, is now no contradiction: LTHI is one track.
 class CalibratorDemoTakeTwoActors : public ::testing::TestWithParam<int> {};
 
 TEST_P(CalibratorDemoTakeTwoActors, SkeletonMatchesTheStudioActor) {

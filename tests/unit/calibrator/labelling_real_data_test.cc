@@ -194,12 +194,16 @@ void ExpectRejoined(double start_per_frame, int max_frames, int limb_dropouts) {
   EXPECT_GT(s.purity, 0.999);
 }
 
-// Not met yet (2026-12-15). Dropouts of single markers (5-40 frames, 4.4 % of the samples): 54
-// tracks for 41 markers (13 split), purity 0.99882 (before the handedness test asked for a
-// tetrahedron thicker than the join tolerance, and the joins over a few shared frames: 52
-// tracks, 0.99883; before the stricter single-partner joins: 51 tracks, 0.9957, with C7 and T10
-// joined into one track by one partner). With 8 whole-limb dropouts of 0.25-1 s as well (6.1 %
-// missing): 63 tracks, 15 split, purity 0.99806 (before: 65, 0.99882; and before that 66,
+// Not met yet (2026-12-15). Dropouts of single markers (5-40 frames, 4.4 % of the samples): 53
+// tracks for 41 markers (12 split), purity 0.99882 (54 tracks before a range that the one rigid
+// partner of a join left too, on the same side, stopped counting against the join; taking a
+// departure of the partner on either side as the explanation, and allowing 0.4 of the ranges
+// unexplained instead of 0.25, gave 52 tracks but purity 0.99406: wrong joins). Before the
+// handedness test asked for a tetrahedron thicker than the join tolerance, and the joins over a
+// few shared frames: 52 tracks, 0.99883; before the stricter single-partner joins: 51 tracks,
+// 0.9957, with C7 and T10 joined into one track by one partner. With 8 whole-limb dropouts of
+// 0.25-1 s as well (6.1 % missing): 65 tracks, 17 split, purity 0.99806 (63 tracks, 15 split
+// before the partner's ranges; before the handedness test 65, 0.99882; and before that 66,
 // 0.9922). The CMU markers are far less rigid under this fast motion than the studio's: within
 // 2 s the distance between two pelvis markers varies by up to 15 mm (std), so the 6 mm rigidity
 // test finds no partner for a long track and the joins lack evidence; what is refused stays

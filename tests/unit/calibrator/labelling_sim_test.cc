@@ -10,6 +10,9 @@
 #include <random>
 #include <set>
 
+#include <Eigen/Geometry>
+
+#include "calibrator/fragment_joining.h"
 #include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
 #include "calibrator/swap_cutting.h"
@@ -103,6 +106,59 @@ TEST(CalibratorSwapCutting, CutsWhereAFragmentJumpsToAnotherMarkerWithoutAGap) {
   EXPECT_TRUE(fragments[7].positions.front().isApprox(bone_b(kSwap, b[0])));
   for (int i = 0; i < 6; ++i)
     EXPECT_EQ(fragments[i].positions.size(), i < 4 ? size_t{kFrames} : size_t{kSwap});
+}
+
+// A thigh of two markers (the thigh marker T and the knee marker K) hangs from a pelvis of four
+// and swings a little, except in frames 500-699 where the hip flexes by 70 degrees for the only
+// time. T's track is lost in 400-419 and 701-719; K is seen throughout. T's middle piece has one
+// rigid partner (K), and against everything else it lies outside the ranges T kept in the rest of
+// the take: a join by one partner that the ranges contradict, as a marker of another place would.
+// But K left its ranges in those frames too: the bone went into a new pose, and T is one track.
+TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
+  constexpr int kFrames = 1200;
+  const std::vector<Eigen::Vector3d> pelvis = {
+      {0.12, 0.05, 0}, {-0.12, 0.05, 0}, {0.1, -0.1, 0.04}, {-0.1, -0.1, 0.06}};
+  const Eigen::Vector3d hip(0.09, 0, -0.08);
+  const std::vector<Eigen::Vector3d> thigh = {{0.06, 0.02, -0.2}, {0.05, -0.03, -0.4}};
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0, 0.0005);
+  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  std::vector<std::vector<Eigen::Vector3d>> truth(6, std::vector<Eigen::Vector3d>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
+                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    double flex = 0.17 * std::sin(2 * M_PI * f / 150.0);
+    if (f >= 500 && f < 700) flex += 1.2 * std::sin(M_PI * (f - 500) / 200.0);
+    const Eigen::Matrix3d hip_turn =
+        Eigen::AngleAxisd(flex, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    for (int m = 0; m < 4; ++m) truth[m][f] = body * pelvis[m] + jitter();
+    for (int m = 0; m < 2; ++m) truth[4 + m][f] = body * (hip + hip_turn * thigh[m]) + jitter();
+  }
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  std::vector<Fragment> fragments;
+  for (int m = 0; m < 4; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
+  fragments.push_back(fragment(5, 0, kFrames - 1));  // K
+  fragments.push_back(fragment(4, 0, 399));          // T
+  fragments.push_back(fragment(4, 420, 700));
+  fragments.push_back(fragment(4, 720, kFrames - 1));
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  ASSERT_EQ(labelled.marker_count(), 6);
+  int thigh_track = -1;
+  for (int t = 0; t < 6; ++t)
+    if (labelled.present(t, 600) && (labelled.positions[t][600] - truth[4][600]).norm() < 1e-12)
+      thigh_track = t;
+  ASSERT_GE(thigh_track, 0);
+  for (int f : {0, 399, 420, 600, 700, 720, kFrames - 1})
+    EXPECT_TRUE(labelled.present(thigh_track, f) &&
+                (labelled.positions[thigh_track][f] - truth[4][f]).norm() < 1e-12)
+        << "frame " << f;
 }
 
 struct LabellingScore {
@@ -275,7 +331,8 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
 }
 
 // Met: one track per marker, purity above 0.999 (2026-12-15). no-left-arm seed 5: 35 tracks for
-// 35 markers, purity 0.99995; it had 37 tracks, 0.99721, while the handedness test took the sign
+// 35 markers, purity 0.99994 (0.99995 before a bone's new pose stopped counting against a join
+// by one partner: every other figure below unchanged by it); it had 37 tracks, 0.99721, while the handedness test took the sign
 // of a volume as meaningful however flat the tetrahedron (the headband's four markers lie nearly
 // in a plane, their sign flips with the noise, and right joins of the head were refused as
 // mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as RFRM's middle piece began

@@ -359,8 +359,16 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // at their ends; phases where most of the body is hidden at once (seed 1's head, whose four
 // markers vanish for 0.75 s while no rigid group near it is seen either, so nothing tells the
 // right mapping of the nearly symmetric band from the one turned half round); in the random set,
-// markers close together whose pieces carry each other's samples at their ends. Kept, disabled,
-// as the open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// markers close together whose pieces carry each other's samples at their ends. Traced join by
+// join (2026-12-15): in the demo's take LWRB's first fragment (frames 0-93) was joined to a
+// piece of LWRA (470-568) by three rigid partners at 0.8 mm, the wrist pair being equidistant
+// from them all, and LWRA's own fragment before that piece (192-442) was no rival as it is not
+// seen with LWRB's (a rival must be seen with the other side); that mixed track then rivals
+// LWRB's main track for LWRB's last piece (1.6 mm against 1.0 mm, within the ambiguity ratio)
+// and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece (687-718) went onto
+// RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD (2034-2149) onto
+// RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges disagreeing.
+// Kept, disabled, as the open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
                                            Case{"full41", 4}, Case{"upper", 3},

@@ -6,31 +6,10 @@
 #include <functional>
 #include <limits>
 
+#include "calibrator/pair_stats.h"
+
 namespace mocap::calibrator {
 namespace {
-
-// Sums over co-visible frames of the distance between two tracks. Tracks that are joined never
-// share a frame, so the statistics of a joined track are the sums of its parts.
-struct PairStats {
-  double n = 0, sum = 0, sum2 = 0;
-  float min = std::numeric_limits<float>::infinity(), max = -std::numeric_limits<float>::infinity();
-  double mean() const { return sum / n; }
-  double stddev() const { return std::sqrt(std::max(0.0, sum2 / n - mean() * mean())); }
-  void Add(double d) {
-    n += 1;
-    sum += d;
-    sum2 += d * d;
-    min = std::min(min, static_cast<float>(d));
-    max = std::max(max, static_cast<float>(d));
-  }
-  void Add(const PairStats& o) {
-    n += o.n;
-    sum += o.sum;
-    sum2 += o.sum2;
-    min = std::min(min, o.min);
-    max = std::max(max, o.max);
-  }
-};
 
 // What the other tracks say about two tracks being one marker.
 struct Evidence {
@@ -88,10 +67,24 @@ class TrackJoiner {
   bool Disjoint(int a, int b) const;
   // Rigid partners that agree and disagree on a and b being one marker.
   Evidence Agreement(int a, int b) const;
+  // The share of the ranges compared for a and b (Evidence::ranges) that disagree while the
+  // first supporting partner's own distance to that marker, over the same frames, kept within
+  // its range or left it on the other side: in a new pose of the bone (a hip flexed for the
+  // only time, while the thigh marker's track was lost) every marker of the bone leaves the
+  // ranges it kept in the rest of the take, its rigid partner too; a marker of another place
+  // leaves them alone.
+  double UnexplainedRangeDisagreement(int a, int b, const Evidence& e) const;
   // Whether evidence `e` is enough to join a and b in a rigidity round.
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
   void Merge(int into, int from);
+  // Frames in which the fragments of a and b both lie (coasting frames included).
+  int SharedSpan(int a, int b) const;
+  // Before a and b are joined: in every frame both were seen, the sample farther from the
+  // distances to the rigid partners `e` found is dropped (a ghost the tracker followed).
+  void DropSharedSamples(int a, int b, const Evidence& e);
+  // Removes fragment m's sample in frame f from the statistics and the fragment.
+  void DropSample(int m, int f);
   Eigen::Vector3d FirstPosition(int track) const;
   // Position of `track` in frame f, MissingPoint() when it was not seen.
   Eigen::Vector3d PositionAt(int track, int f) const;
@@ -101,6 +94,23 @@ class TrackJoiner {
   // Whether b is the mirror image of a relative to their common rigid partners (left and right
   // markers placed symmetrically about a plane keep every distance, not their handedness).
   bool Mirrored(int a, int b, const Evidence& e) const;
+  // Whether the tracks `mb` (seen from frame `first_b`) are the mirror image of the tracks `ma`
+  // (seen until frame `end_a`) they are matched with one by one; false when fewer than four or
+  // nearly in a plane (no handedness), or not all seen within `max_gap` frames of the gap.
+  bool GroupMirrored(const std::vector<int>& ma, const std::vector<int>& mb, int end_a,
+                     int first_b, int max_gap) const;
+  // The frame nearest the gap, from `from` stepping by `step` for up to `max_gap` frames, where
+  // every track of `g` is seen, and their positions there; -1 when there is none.
+  int Snapshot(const std::vector<int>& g, int from, int step, int max_gap,
+               std::vector<Eigen::Vector3d>* p) const;
+  // How far the tracks `mb` (first seen in frame `fb` at `pb`) are from where the tracks `ma`
+  // (last seen in frame `fa` at `pa`) would be had they moved with the nearest rigid group of
+  // other markers seen in both frames (mean over the tracks, metres); infinity without one. A
+  // bone that turns across a gap moves little relative to its neighbour; the same markers
+  // matched the wrong way round (a symmetric head turned half round) move by the bone's size.
+  double BodyFrameDisplacement(const std::vector<int>& ma, const std::vector<int>& mb, int fa,
+                               const std::vector<Eigen::Vector3d>& pa, int fb,
+                               const std::vector<Eigen::Vector3d>& pb) const;
   // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
   std::vector<int> RigidGroup(int track) const;
   Eigen::Vector3d LastPosition(int track) const;
@@ -207,11 +217,128 @@ void TrackJoiner::Merge(int into, int from) {
   alive_[from] = 0;
 }
 
+int TrackJoiner::SharedSpan(int a, int b) const {
+  int shared = 0;
+  for (const Interval& x : intervals_[a])
+    for (const Interval& y : intervals_[b])
+      shared += std::max(0, std::min(x.last, y.last) - std::max(x.first, y.first) + 1);
+  return shared;
+}
+
+void TrackJoiner::DropSample(int m, int f) {
+  Fragment& fr = fragments_[m];
+  const Eigen::Vector3d p = fr.positions[f - fr.start];
+  std::vector<int>& here = at_frame_[f];
+  for (int i : here) {
+    if (i == m) continue;
+    const double d = (fragments_[i].positions[f - fragments_[i].start] - p).norm();
+    PairStats& s = S(owner_[m], owner_[i]);
+    s.Remove(d);
+    S(owner_[i], owner_[m]) = s;
+  }
+  here.erase(std::find(here.begin(), here.end(), m));
+  fr.positions[f - fr.start] = MissingPoint();
+  // A fragment starts and ends with a seen sample (FirstPosition, LastPosition).
+  while (!fr.positions.empty() && !IsPresent(fr.positions.front())) {
+    fr.positions.erase(fr.positions.begin());
+    ++fr.start;
+  }
+  while (!fr.positions.empty() && !IsPresent(fr.positions.back())) fr.positions.pop_back();
+}
+
+void TrackJoiner::DropSharedSamples(int a, int b, const Evidence& e) {
+  if (SharedSpan(a, b) == 0) return;
+  // How far a sample in frame f is from the joined track's mean distances to the partners.
+  auto misfit = [&](const Eigen::Vector3d& p, int f) {
+    double sum = 0;
+    for (int i = 0; i < e.kept(); ++i) {
+      const int r = e.supporters[i];
+      const Eigen::Vector3d q = PositionAt(r, f);
+      if (!IsPresent(q)) continue;
+      PairStats both = S(a, r);
+      both.Add(S(b, r));
+      sum += std::abs((p - q).norm() - both.mean());
+    }
+    return sum;
+  };
+  for (int ma : std::vector<int>(members_[a]))
+    for (int mb : std::vector<int>(members_[b])) {
+      const int first = std::max(fragments_[ma].start, fragments_[mb].start);
+      const int last = std::min(fragments_[ma].end(), fragments_[mb].end());
+      for (int f = first; f <= last; ++f) {
+        if (f < fragments_[ma].start || f > fragments_[ma].end() || f < fragments_[mb].start ||
+            f > fragments_[mb].end())
+          continue;
+        const Eigen::Vector3d pa = fragments_[ma].positions[f - fragments_[ma].start];
+        const Eigen::Vector3d pb = fragments_[mb].positions[f - fragments_[mb].start];
+        if (!IsPresent(pa) || !IsPresent(pb)) continue;
+        if (misfit(pa, f) <= misfit(pb, f)) DropSample(mb, f);
+        else DropSample(ma, f);
+      }
+    }
+  // Fragments emptied by the drops leave their tracks; the others' spans shrank.
+  for (int t : {a, b}) {
+    std::erase_if(members_[t], [&](int m) { return fragments_[m].positions.empty(); });
+    intervals_[t].clear();
+    for (int m : members_[t]) intervals_[t].push_back({fragments_[m].start, fragments_[m].end()});
+  }
+}
+
+double TrackJoiner::UnexplainedRangeDisagreement(int a, int b, const Evidence& e) const {
+  if (e.support == 0 || e.ranges == 0) return e.range_disagreement();
+  const int p = e.supporters[0];
+  // The partner p's distances to r over the frames where track `t`, r and p are all seen.
+  auto partner_distances = [&](int t, int r) {
+    PairStats x;
+    for (int m : members_[t]) {
+      const Fragment& fr = fragments_[m];
+      for (int f = fr.start; f <= fr.end(); ++f) {
+        if (!IsPresent(fr.positions[f - fr.start])) continue;
+        const Eigen::Vector3d qr = PositionAt(r, f), qp = PositionAt(p, f);
+        if (IsPresent(qr) && IsPresent(qp)) x.Add((qp - qr).norm());
+      }
+    }
+    return x;
+  };
+  // Whether `shorter` leaves the range of `longer` (with the slack of Agreement) above, below.
+  auto leaves = [&](const PairStats& shorter, const PairStats& longer, bool* above, bool* below) {
+    const double margin =
+        std::max(o_.range_margin_m, o_.range_margin_fraction * (longer.max - longer.min));
+    *above = shorter.n > 0 && shorter.max > longer.max + margin;
+    *below = shorter.n > 0 && shorter.min < longer.min - margin;
+  };
+  const double rigid = o_.rigid_distance_std_m;
+  int ranges = 0, unexplained = 0;
+  for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
+    if (!alive_[r] || r == a || r == b || r == p) continue;
+    const PairStats& sa = S(a, r);
+    const PairStats& sb = S(b, r);
+    // The relations Agreement compares as ranges.
+    if (sa.n < o_.min_range_frames || sb.n < o_.min_range_frames) continue;
+    if (sa.stddev() < rigid && sb.stddev() < rigid) continue;
+    ++ranges;
+    const bool a_longer = sa.n >= sb.n;
+    bool above, below;
+    leaves(a_longer ? sb : sa, a_longer ? sa : sb, &above, &below);
+    if (!above && !below) continue;
+    // Explained when the partner, over the same frames, left its own range on the same side.
+    const PairStats pa = partner_distances(a, r), pb = partner_distances(b, r);
+    bool p_above, p_below;
+    leaves(a_longer ? pb : pa, a_longer ? pa : pb, &p_above, &p_below);
+    unexplained += !((above && p_above) || (below && p_below));
+  }
+  return ranges ? double(unexplained) / ranges : 0;
+}
+
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
+  // A bone in a new pose (the hip flexed for the only time) leaves the ranges with its partner:
+  // those disagreements are no evidence, and what is left must be as little as for a join that
+  // nothing contradicts.
   if (e.support < o_.min_join_support &&
-      e.range_disagreement() > o_.weak_join_max_range_contradiction)
+      e.range_disagreement() > o_.weak_join_max_range_contradiction &&
+      UnexplainedRangeDisagreement(a, b, e) > o_.max_range_contradiction)
     return false;
   return e.support >= min_support && o_.rigid_dissent_ratio * e.contradict <= e.support &&
          (min_support > 1 || e.contradict == 0) && !Mirrored(a, b, e);
@@ -228,8 +355,13 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
     for (int b = a + 1; b < k; ++b) {
-      if (!alive_[b] || !Disjoint(a, b)) continue;
+      if (!alive_[b]) continue;
+      // A few shared frames are a ghost the tracker followed before (or after) the marker;
+      // well-supported joins may drop it.
+      const int shared = Disjoint(a, b) ? 0 : SharedSpan(a, b);
+      if (shared > o_.max_shared_frames) continue;
       const Evidence e = Agreement(a, b);
+      if (shared > 0 && e.support < o_.min_join_support) continue;
       if (RigidJoinAcceptable(a, b, e, min_support))
         candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
     }
@@ -270,6 +402,7 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     if (touched[j.a] || touched[j.b]) continue;
     if (ambiguous(j)) continue;
     touched[j.a] = touched[j.b] = 1;
+    DropSharedSamples(j.a, j.b, Agreement(j.a, j.b));
     Merge(j.a, j.b);
     ++made;
   }
@@ -324,6 +457,17 @@ double SignedVolume(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
   return (p1 - p0).dot((p2 - p0).cross(p3 - p0));
 }
 
+// The tetrahedron's signed volume over twice its largest face's area: its smallest height, with
+// the handedness as sign. The sign means something only when this is clearly larger than the
+// noise: four markers nearly in a plane (a headband's four) keep every distance when mirrored,
+// and their volume's sign then flips with the noise, however large the tetrahedron is.
+double SignedThickness(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                       const Eigen::Vector3d& p2, const Eigen::Vector3d& p3) {
+  const double face = std::max({(p2 - p1).cross(p3 - p1).norm(), (p2 - p0).cross(p3 - p0).norm(),
+                                (p1 - p0).cross(p3 - p0).norm(), (p1 - p0).cross(p2 - p0).norm()});
+  return face > 0 ? SignedVolume(p0, p1, p2, p3) / face : 0.0;
+}
+
 }  // namespace
 
 bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
@@ -335,14 +479,15 @@ bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
       if (!IsPresent(p)) continue;
       const Eigen::Vector3d q0 = PositionAt(r[0], f), q1 = PositionAt(r[1], f),
                             q2 = PositionAt(r[2], f);
-      if (IsPresent(q0) && IsPresent(q1) && IsPresent(q2)) return SignedVolume(p, q0, q1, q2);
+      if (IsPresent(q0) && IsPresent(q1) && IsPresent(q2)) return SignedThickness(p, q0, q1, q2);
     }
     return 0.0;
   };
   const bool a_first = Last(a) < First(b);
   const int ta = a_first ? a : b, tb = a_first ? b : a;
-  const double significant = std::pow(o_.join_tolerance_m, 3);
-  // The partner triple that spans the most volume with the first track decides.
+  // Clearly off the plane: by more than two distances that agree may differ.
+  const double significant = o_.join_tolerance_m;
+  // The partner triple that the first track is furthest off the plane of decides.
   double best_va = 0, best_vb = 0;
   for (int i = 0; i < e.kept(); ++i)
     for (int j = i + 1; j < e.kept(); ++j)
@@ -359,6 +504,74 @@ bool TrackJoiner::Mirrored(int a, int b, const Evidence& e) const {
          (best_va > 0) != (best_vb > 0);
 }
 
+int TrackJoiner::Snapshot(const std::vector<int>& g, int from, int step, int max_gap,
+                          std::vector<Eigen::Vector3d>* p) const {
+  for (int f = from, n = 0; f >= 0 && f < frame_count_ && n < max_gap; f += step, ++n) {
+    p->clear();
+    for (int t : g) p->push_back(PositionAt(t, f));
+    if (std::all_of(p->begin(), p->end(), [](const auto& q) { return IsPresent(q); })) return f;
+  }
+  return -1;
+}
+
+double TrackJoiner::BodyFrameDisplacement(const std::vector<int>& ma, const std::vector<int>& mb,
+                                          int fa, const std::vector<Eigen::Vector3d>& pa,
+                                          int fb, const std::vector<Eigen::Vector3d>& pb) const {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& q : pa) centre += q / static_cast<double>(pa.size());
+  // Other tracks seen in both frames, nearest the group first.
+  std::vector<std::pair<double, int>> near;
+  for (int i : at_frame_[fa]) {
+    const int r = owner_[i];
+    if (std::find(ma.begin(), ma.end(), r) != ma.end() ||
+        std::find(mb.begin(), mb.end(), r) != mb.end() || !IsPresent(PositionAt(r, fb)))
+      continue;
+    near.push_back({(fragments_[i].positions[fa - fragments_[i].start] - centre).norm(), r});
+  }
+  std::sort(near.begin(), near.end());
+  for (const auto& [distance, r0] : near) {
+    // The nearest track's rigid group, as far as it is seen in both frames.
+    std::vector<int> refs;
+    for (int r : RigidGroup(r0))
+      if (IsPresent(PositionAt(r, fa)) && IsPresent(PositionAt(r, fb))) refs.push_back(r);
+    if (refs.size() < 3) continue;
+    Eigen::Matrix3Xd from(3, refs.size()), to(3, refs.size());
+    for (size_t i = 0; i < refs.size(); ++i) {
+      from.col(i) = PositionAt(refs[i], fa);
+      to.col(i) = PositionAt(refs[i], fb);
+    }
+    const Eigen::Matrix4d motion = Eigen::umeyama(from, to, false);
+    double sum = 0;
+    for (size_t i = 0; i < pa.size(); ++i)
+      sum += ((motion.topLeftCorner<3, 3>() * pa[i] + motion.topRightCorner<3, 1>()) - pb[i]).norm();
+    return sum / static_cast<double>(pa.size());
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+bool TrackJoiner::GroupMirrored(const std::vector<int>& ma, const std::vector<int>& mb,
+                                int end_a, int first_b, int max_gap) const {
+  if (ma.size() < 4) return false;
+  std::vector<Eigen::Vector3d> pa, pb;
+  if (Snapshot(ma, end_a, -1, max_gap, &pa) < 0 || Snapshot(mb, first_b, 1, max_gap, &pb) < 0)
+    return false;
+  // The thickest tetrahedron of the matched points says the handedness.
+  double va = 0, vb = 0;
+  const size_t n = pa.size();
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j)
+      for (size_t q = j + 1; q < n; ++q)
+        for (size_t r = q + 1; r < n; ++r) {
+          const double v = SignedThickness(pa[i], pa[j], pa[q], pa[r]);
+          if (std::abs(v) > std::abs(va)) {
+            va = v;
+            vb = SignedThickness(pb[i], pb[j], pb[q], pb[r]);
+          }
+        }
+  const double significant = o_.join_tolerance_m;
+  return std::abs(va) > significant && std::abs(vb) > significant && (va > 0) != (vb > 0);
+}
+
 int TrackJoiner::GroupRound(int* joins) {
   const int k = static_cast<int>(fragments_.size());
   const int max_gap = static_cast<int>(o_.max_group_gap_s * rate_hz_);
@@ -367,12 +580,23 @@ int TrackJoiner::GroupRound(int* joins) {
     // Mean range disagreement of the matched pairs with the rest of the body (Evidence).
     double range_disagreement;
     double error;
+    // Mean displacement of the matched pairs across the gap in the frame of the nearest rigid
+    // group seen at both ends (BodyFrameDisplacement), metres.
+    double displacement;
     std::vector<std::pair<int, int>> pairs;
+    // Largest distance between the group's markers, metres.
+    double extent = 0;
   };
   std::vector<GroupJoin> joins_found;
   std::vector<std::vector<int>> groups(k);
   for (int t = 0; t < k; ++t)
     if (alive_[t]) groups[t] = RigidGroup(t);
+  struct Mapping {
+    int matched;
+    double error;
+    std::vector<int> map;
+  };
+  std::vector<Mapping> mappings;
   for (int a = 0; a < k; ++a) {
     if (!alive_[a] || groups[a].size() < 3) continue;
     const int end_a = Last(a);
@@ -388,9 +612,8 @@ int TrackJoiner::GroupRound(int* joins) {
       // marker (never seen together).
       std::vector<int> map(ga.size(), -1);
       map[0] = 0;
-      int best_matched = 0, best_count = 0;
-      double best_error = 0;
-      std::vector<int> best_map;
+      int best_matched = 0;
+      mappings.clear();
       std::vector<char> used(gb.size(), 0);
       used[0] = 1;
       auto consistent = [&](size_t i, size_t j, double* err) {
@@ -400,15 +623,9 @@ int TrackJoiner::GroupRound(int* joins) {
       };
       std::function<void(size_t, int, double)> search = [&](size_t i, int matched, double err) {
         if (i == ga.size()) {
-          if (matched < 3) return;
-          if (matched > best_matched || (matched == best_matched && err < best_error)) {
-            best_count = matched > best_matched ? 1 : best_count + 1;
-            best_matched = matched;
-            best_error = err;
-            best_map = map;
-          } else if (matched == best_matched) {
-            ++best_count;
-          }
+          if (matched < 3 || matched < best_matched) return;
+          best_matched = matched;
+          mappings.push_back({matched, err, map});
           return;
         }
         search(i + 1, matched, err);  // ga[i] unmatched
@@ -431,70 +648,61 @@ int TrackJoiner::GroupRound(int* joins) {
         }
       };
       search(1, 1, 0.0);
-      if (best_matched < 3) continue;
-      // Handedness: a mirror image keeps every distance, not the sign of a volume.
-      std::vector<int> ma, mb;
-      for (size_t i = 0; i < ga.size(); ++i)
-        if (best_map[i] >= 0) {
-          ma.push_back(ga[i]);
-          mb.push_back(gb[best_map[i]]);
-        }
-      bool mirrored = false, chiral = false;
-      if (ma.size() >= 4) {
-        // Positions of the matched tracks in the frame nearest the gap where all are seen.
-        auto snapshot = [&](const std::vector<int>& g, int from, int to, int step,
-                            std::vector<Eigen::Vector3d>* p) {
-          for (int f = from; f != to; f += step) {
-            p->clear();
-            for (int t : g) p->push_back(PositionAt(t, f));
-            if (std::all_of(p->begin(), p->end(), [](const auto& q) { return IsPresent(q); }))
-              return true;
+      // Every mapping that matches the most markers is an option: a shape with a symmetry (three
+      // markers on an isosceles triangle, four nearly on a rectangle) fits several alike, and
+      // only the handedness or the relations to the rest of the body tell them apart.
+      for (const Mapping& m : mappings) {
+        if (m.matched < best_matched) continue;
+        std::vector<int> ma, mb;
+        for (size_t i = 0; i < ga.size(); ++i)
+          if (m.map[i] >= 0) {
+            ma.push_back(ga[i]);
+            mb.push_back(gb[m.map[i]]);
           }
-          return false;
-        };
-        std::vector<Eigen::Vector3d> pa, pb;
-        if (snapshot(ma, end_a, std::max(-1, end_a - max_gap), -1, &pa) &&
-            snapshot(mb, First(b), std::min(frame_count_, First(b) + max_gap), 1, &pb)) {
-          // The most voluminous tetrahedron of the matched points says the handedness.
-          double va = 0, vb = 0;
-          const size_t n = pa.size();
-          for (size_t i = 0; i < n; ++i)
-            for (size_t j = i + 1; j < n; ++j)
-              for (size_t q = j + 1; q < n; ++q)
-                for (size_t r = q + 1; r < n; ++r) {
-                  const double v = SignedVolume(pa[i], pa[j], pa[q], pa[r]);
-                  if (std::abs(v) > std::abs(va)) {
-                    va = v;
-                    vb = SignedVolume(pb[i], pb[j], pb[q], pb[r]);
-                  }
-                }
-          const double significant = std::pow(o_.join_tolerance_m, 3);
-          chiral = std::abs(va) > significant && std::abs(vb) > significant;
-          mirrored = chiral && (va > 0) != (vb > 0);
+        if (GroupMirrored(ma, mb, end_a, First(b), max_gap)) continue;
+        GroupJoin j{m.matched, 0, m.error, std::numeric_limits<double>::infinity(), {}};
+        for (size_t i = 0; i < ma.size(); ++i) {
+          j.pairs.push_back({ma[i], mb[i]});
+          j.range_disagreement += Agreement(ma[i], mb[i]).range_disagreement() / ma.size();
         }
+        std::vector<Eigen::Vector3d> pa, pb;
+        const int fa = Snapshot(ma, end_a, -1, max_gap, &pa);
+        const int fb = Snapshot(mb, First(b), 1, max_gap, &pb);
+        if (fa >= 0 && fb >= 0) {
+          j.displacement = BodyFrameDisplacement(ma, mb, fa, pa, fb, pb);
+          for (const auto& p : pa)
+            for (const auto& q : pa) j.extent = std::max(j.extent, (p - q).norm());
+        }
+        options.push_back(std::move(j));
       }
-      // Several equally good mappings (a symmetric shape) are no evidence unless the handedness
-      // of the best one is known to be right.
-      if (mirrored || (best_count > 1 && !chiral)) continue;
-      GroupJoin j{best_matched, 0, best_error, {}};
-      for (size_t i = 0; i < ma.size(); ++i) {
-        j.pairs.push_back({ma[i], mb[i]});
-        j.range_disagreement += Agreement(ma[i], mb[i]).range_disagreement() / ma.size();
-      }
-      options.push_back(std::move(j));
     }
-    // A shape with a proper symmetry (four markers on a rectangle turned half round) matches
-    // several reappearing groups alike; only the relations to the rest of the body, or nothing,
-    // tell them apart.
-    std::sort(options.begin(), options.end(), [](const GroupJoin& x, const GroupJoin& y) {
-      if (x.matched != y.matched) return x.matched > y.matched;
-      return x.range_disagreement < y.range_disagreement;
-    });
     if (options.empty()) continue;
-    if (options.size() > 1 && options[1].matched == options[0].matched &&
-        options[1].range_disagreement < options[0].range_disagreement + o_.group_range_margin)
-      continue;
-    if (options[0].range_disagreement > o_.max_range_contradiction) continue;
+    int most = 0;
+    for (const GroupJoin& j : options) most = std::max(most, j.matched);
+    std::erase_if(options, [&](const GroupJoin& j) { return j.matched < most; });
+    // The option that moved least relative to the body across the gap, when the others moved
+    // clearly more (a limb or head turns within a second, it does not swap its markers round);
+    // else the one that fits the rest of the body clearly best.
+    auto by = [&](auto key) {
+      std::sort(options.begin(), options.end(),
+                [&](const GroupJoin& x, const GroupJoin& y) { return key(x) < key(y); });
+    };
+    // A group that kept its place relative to its neighbour is strong evidence, so the ranges
+    // may then disagree as much as for a join by one partner: a limb swung through new poses
+    // after its dropout.
+    by([](const GroupJoin& j) { return j.displacement; });
+    const bool kept_place =
+        options[0].displacement < 0.5 * options[0].extent &&
+        (options.size() == 1 || options[1].displacement >= 2 * options[0].displacement);
+    bool clear = kept_place;
+    if (!clear) {
+      by([](const GroupJoin& j) { return j.range_disagreement; });
+      clear = options.size() == 1 || options[1].range_disagreement >=
+                                         options[0].range_disagreement + o_.group_range_margin;
+    }
+    const double max_range = kept_place ? o_.weak_join_max_range_contradiction
+                                 : o_.max_range_contradiction;
+    if (!clear || options[0].range_disagreement > max_range) continue;
     joins_found.push_back(std::move(options[0]));
   }
   std::sort(joins_found.begin(), joins_found.end(), [](const GroupJoin& x, const GroupJoin& y) {
@@ -662,115 +870,7 @@ LabelledSequence TrackJoiner::Result(MarkerLabellingSummary* summary) const {
   return out;
 }
 
-// Distance statistics of one fragment to the others on both sides of one of its coasting gaps:
-// over `kWindow` frames (rigidity) and the `kNear` frames next to the gap (what a rigid partner's
-// distance became).
-struct GapSides {
-  static constexpr int kWindow = 60, kNear = 5;
-  PairStats before, after, near_before, near_after;
-};
-
-// Whether fragment `f`'s gap [g0, g1] joins two different markers; `at_frame` lists the
-// fragments seen in each frame, `sides` is scratch indexed by fragment.
-bool IsSwap(const std::vector<Fragment>& fragments, int f, int g0, int g1,
-            const std::vector<std::vector<int>>& at_frame, const MarkerLabellingOptions& o,
-            std::vector<GapSides>* sides, std::vector<int>* touched) {
-  const Fragment& fr = fragments[f];
-  auto at = [&](int i, int frame) -> const Eigen::Vector3d& {
-    return fragments[i].positions[frame - fragments[i].start];
-  };
-  touched->clear();
-  const int from = std::max(fr.start, g0 - GapSides::kWindow);
-  const int to = std::min(fr.end(), g1 + GapSides::kWindow);
-  for (int frame = from; frame <= to; ++frame) {
-    if (frame >= g0 && frame <= g1) continue;
-    const Eigen::Vector3d& p = at(f, frame);
-    if (!IsPresent(p)) continue;
-    const bool is_before = frame < g0;
-    const bool near = is_before ? frame >= g0 - GapSides::kNear : frame <= g1 + GapSides::kNear;
-    for (int r : at_frame[frame]) {
-      if (r == f) continue;
-      GapSides& s = (*sides)[r];
-      if (s.before.n + s.after.n == 0) touched->push_back(r);
-      const double d = (at(r, frame) - p).norm();
-      (is_before ? s.before : s.after).Add(d);
-      if (near) (is_before ? s.near_before : s.near_after).Add(d);
-    }
-  }
-  // Clearly rigid: half the joining threshold, as a partner across a joint that moves slowly
-  // looks nearly rigid over a second and then, across the gap, seems to jump.
-  auto rigid = [&](const PairStats& p) {
-    return p.n >= o.min_overlap_frames && p.stddev() < 0.5 * o.rigid_distance_std_m;
-  };
-  int agree = 0, broken = 0, compared = 0;
-  for (int r : *touched) {
-    GapSides& s = (*sides)[r];
-    const bool rb = rigid(s.before), ra = rigid(s.after);
-    // A partner rigid on one side whose distance right across the gap is the same (the marker's
-    // bone) or clearly another (a bone the new point is not on).
-    const int enough = 3;
-    for (int side = 0; side < 2; ++side) {
-      const PairStats& rigid_side = side == 0 ? s.before : s.after;
-      const PairStats& across = side == 0 ? s.near_after : s.near_before;
-      if (!(side == 0 ? rb : ra) || across.n < enough) continue;
-      ++compared;
-      const double diff = std::abs(rigid_side.mean() - across.mean());
-      agree += diff < o.join_tolerance_m;
-      broken += diff > 2 * o.join_tolerance_m;
-    }
-    s = GapSides{};
-  }
-  // No partner keeps its distance, and most of those compared jump.
-  return agree == 0 && broken >= o.min_join_support && 2 * broken > compared;
-}
-
 }  // namespace
-
-int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
-               const MarkerLabellingOptions& o) {
-  std::vector<Fragment>& all = *fragments;
-  std::vector<std::vector<int>> at_frame(frame_count);
-  for (int i = 0; i < static_cast<int>(all.size()); ++i)
-    for (int f = all[i].start; f <= all[i].end(); ++f)
-      if (IsPresent(all[i].positions[f - all[i].start])) at_frame[f].push_back(i);
-  std::vector<GapSides> sides(all.size());
-  std::vector<int> touched;
-  // Per fragment, the first frame after each gap that joins two markers; the fragments stay
-  // whole until all are examined (at_frame indexes them).
-  std::vector<std::vector<int>> cut_at(all.size());
-  int cuts = 0;
-  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
-    const Fragment& fr = all[i];
-    if (static_cast<int>(fr.positions.size()) < 2 * o.min_overlap_frames) continue;
-    for (int f = fr.start + 1; f < fr.end(); ++f) {
-      if (IsPresent(fr.positions[f - fr.start])) continue;
-      int g1 = f;
-      while (!IsPresent(fr.positions[g1 + 1 - fr.start])) ++g1;
-      if (IsSwap(all, i, f, g1, at_frame, o, &sides, &touched)) cut_at[i].push_back(g1 + 1);
-      f = g1;
-    }
-    cuts += static_cast<int>(cut_at[i].size());
-  }
-  auto trim = [](Fragment* f) {
-    while (!IsPresent(f->positions.back())) f->positions.pop_back();
-  };
-  const int k = static_cast<int>(all.size());
-  for (int i = 0; i < k; ++i) {
-    if (cut_at[i].empty()) continue;
-    std::vector<int>& at = cut_at[i];
-    at.push_back(all[i].end() + 1);
-    for (size_t c = 0; c + 1 < at.size(); ++c) {
-      Fragment piece{at[c], {}};
-      piece.positions.assign(all[i].positions.begin() + (at[c] - all[i].start),
-                             all[i].positions.begin() + (at[c + 1] - all[i].start));
-      trim(&piece);
-      all.push_back(std::move(piece));
-    }
-    all[i].positions.resize(at[0] - all[i].start);
-    trim(&all[i]);
-  }
-  return cuts;
-}
 
 LabelledSequence JoinFragments(std::vector<Fragment> fragments, int frame_count, double rate_hz,
                                const MarkerLabellingOptions& options,

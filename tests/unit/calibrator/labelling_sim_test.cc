@@ -4,13 +4,18 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <random>
 #include <set>
 
+#include <Eigen/Geometry>
+
+#include "calibrator/fragment_joining.h"
 #include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
+#include "calibrator/swap_cutting.h"
 #include "services/sim/scenario.h"
 
 namespace mocap::calibrator {
@@ -50,6 +55,110 @@ TEST(CalibratorFrameAssignment, SolvesEachGroupAndLeavesTracksWithoutPoints) {
     EXPECT_EQ(a.point_of_track()[3], 2);
     EXPECT_EQ(a.point_of_track()[4], 3);
   }
+}
+
+// Two bones moving apart, three markers each. The tracker followed marker a0 of bone A and, in
+// the frame a0 vanished, took up b0 of bone B without a gap: a0's partners jump across that
+// frame, b0's partners were at other distances before. The fragment is cut there, and only there
+// (a0's and b0's own fragments, and the partners', stay whole).
+TEST(CalibratorSwapCutting, CutsWhereAFragmentJumpsToAnotherMarkerWithoutAGap) {
+  constexpr int kFrames = 300, kSwap = 150;
+  // Bone A turns about the vertical at 1 rad/s, bone B swings to and fro beside it.
+  auto bone_a = [](int f, const Eigen::Vector3d& offset) {
+    const double angle = 1.0 * f / 120.0;
+    Eigen::Vector3d p = offset;
+    p.x() = std::cos(angle) * offset.x() - std::sin(angle) * offset.y();
+    p.y() = std::sin(angle) * offset.x() + std::cos(angle) * offset.y();
+    p.z() += 1.0;
+    return p;
+  };
+  auto bone_b = [](int f, const Eigen::Vector3d& offset) {
+    Eigen::Vector3d p = offset;
+    p.x() += 0.5 + 0.2 * std::sin(f / 60.0);
+    p.y() += 0.4;
+    p.z() += 1.0;
+    return p;
+  };
+  const Eigen::Vector3d a[3] = {{0.3, 0, 0}, {0.4, 0.05, 0.02}, {0.35, -0.06, 0.05}};
+  const Eigen::Vector3d b[3] = {{0, 0, 0}, {0.08, 0.03, -0.04}, {-0.05, 0.07, 0.03}};
+  auto fragment = [&](bool on_a, const Eigen::Vector3d& offset, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f)
+      fr.positions.push_back(on_a ? bone_a(f, offset) : bone_b(f, offset));
+    return fr;
+  };
+  std::vector<Fragment> fragments = {fragment(true, a[1], 0, kFrames - 1),
+                                     fragment(true, a[2], 0, kFrames - 1),
+                                     fragment(false, b[1], 0, kFrames - 1),
+                                     fragment(false, b[2], 0, kFrames - 1),
+                                     fragment(false, b[0], 0, kSwap - 1),
+                                     fragment(true, a[0], kSwap, kFrames - 1)};
+  Fragment swapped = fragment(true, a[0], 0, kSwap - 1);
+  for (int f = kSwap; f < kFrames; ++f) swapped.positions.push_back(bone_b(f, b[0]));
+  fragments.push_back(swapped);
+  const int cuts = CutAtSwaps(&fragments, kFrames, {});
+  EXPECT_EQ(cuts, 1);
+  ASSERT_EQ(fragments.size(), 8u);
+  EXPECT_EQ(fragments[6].start, 0);
+  EXPECT_EQ(fragments[6].end(), kSwap - 1);
+  EXPECT_EQ(fragments[7].start, kSwap);
+  EXPECT_EQ(fragments[7].end(), kFrames - 1);
+  EXPECT_TRUE(fragments[7].positions.front().isApprox(bone_b(kSwap, b[0])));
+  for (int i = 0; i < 6; ++i)
+    EXPECT_EQ(fragments[i].positions.size(), i < 4 ? size_t{kFrames} : size_t{kSwap});
+}
+
+// A thigh of two markers (the thigh marker T and the knee marker K) hangs from a pelvis of four
+// and swings a little, except in frames 500-699 where the hip flexes by 70 degrees for the only
+// time. T's track is lost in 400-419 and 701-719; K is seen throughout. T's middle piece has one
+// rigid partner (K), and against everything else it lies outside the ranges T kept in the rest of
+// the take: a join by one partner that the ranges contradict, as a marker of another place would.
+// But K left its ranges in those frames too: the bone went into a new pose, and T is one track.
+TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
+  constexpr int kFrames = 1200;
+  const std::vector<Eigen::Vector3d> pelvis = {
+      {0.12, 0.05, 0}, {-0.12, 0.05, 0}, {0.1, -0.1, 0.04}, {-0.1, -0.1, 0.06}};
+  const Eigen::Vector3d hip(0.09, 0, -0.08);
+  const std::vector<Eigen::Vector3d> thigh = {{0.06, 0.02, -0.2}, {0.05, -0.03, -0.4}};
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0, 0.0005);
+  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  std::vector<std::vector<Eigen::Vector3d>> truth(6, std::vector<Eigen::Vector3d>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
+                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    double flex = 0.17 * std::sin(2 * M_PI * f / 150.0);
+    if (f >= 500 && f < 700) flex += 1.2 * std::sin(M_PI * (f - 500) / 200.0);
+    const Eigen::Matrix3d hip_turn =
+        Eigen::AngleAxisd(flex, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    for (int m = 0; m < 4; ++m) truth[m][f] = body * pelvis[m] + jitter();
+    for (int m = 0; m < 2; ++m) truth[4 + m][f] = body * (hip + hip_turn * thigh[m]) + jitter();
+  }
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  std::vector<Fragment> fragments;
+  for (int m = 0; m < 4; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
+  fragments.push_back(fragment(5, 0, kFrames - 1));  // K
+  fragments.push_back(fragment(4, 0, 399));          // T
+  fragments.push_back(fragment(4, 420, 700));
+  fragments.push_back(fragment(4, 720, kFrames - 1));
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  ASSERT_EQ(labelled.marker_count(), 6);
+  int thigh_track = -1;
+  for (int t = 0; t < 6; ++t)
+    if (labelled.present(t, 600) && (labelled.positions[t][600] - truth[4][600]).norm() < 1e-12)
+      thigh_track = t;
+  ASSERT_GE(thigh_track, 0);
+  for (int f : {0, 399, 420, 600, 700, 720, kFrames - 1})
+    EXPECT_TRUE(labelled.present(thigh_track, f) &&
+                (labelled.positions[thigh_track][f] - truth[4][f]).norm() < 1e-12)
+        << "frame " << f;
 }
 
 struct LabellingScore {
@@ -97,6 +206,8 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
   if (!labelled.ok()) return score;
   score.tracks = labelled->marker_count();
   std::map<int, int> tracks_of_marker;
+  // Per track: the marker most of its samples belong to (-1: a ghost, -2: no sample).
+  std::vector<int> majority(labelled->marker_count(), -2);
   long long agree = 0, total = 0;
   for (int m = 0; m < labelled->marker_count(); ++m) {
     std::map<int, int> votes;
@@ -110,6 +221,7 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
       return a.second < b.second;
     });
     if (best == votes.end()) continue;
+    majority[m] = best->first;
     if (votes.size() > 1) {
       std::string line = "track " + std::to_string(m) + ":";
       for (const auto& [label, n] : votes)
@@ -125,6 +237,24 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
     for (const auto& [label, n] : votes) total += n;
   }
   for (const auto& [marker, n] : tracks_of_marker) score.split_markers += n > 1;
+  // Where each split marker's tracks lie in time.
+  for (const auto& [marker, n] : tracks_of_marker) {
+    if (n < 2) continue;
+    std::string line = MarkerName(scenario, marker) + " split:";
+    for (int m = 0; m < labelled->marker_count(); ++m) {
+      if (majority[m] != marker) continue;
+      int first = -1, last = -1, seen = 0;
+      for (int f = 0; f < labelled->frame_count; ++f)
+        if (labelled->present(m, f)) {
+          if (first < 0) first = f;
+          last = f;
+          ++seen;
+        }
+      line += " track " + std::to_string(m) + " [" + std::to_string(first) + "-" +
+              std::to_string(last) + "] " + std::to_string(seen);
+    }
+    score.diagnosis += line + "\n";
+  }
   score.purity = total ? double(agree) / total : 0;
   const int64_t present = scenario.summary.marker_samples - scenario.summary.missing_samples;
   score.recall = present ? double(agree) / present : 0;
@@ -200,23 +330,49 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
   return name;
 }
 
+// Met: one track per marker, purity above 0.999 (2026-12-15). no-left-arm seed 5: 35 tracks for
+// 35 markers, purity 0.99994 (0.99995 before a bone's new pose stopped counting against a join
+// by one partner: every other figure below unchanged by it); it had 37 tracks, 0.99721, while the handedness test took the sign
+// of a volume as meaningful however flat the tetrahedron (the headband's four markers lie nearly
+// in a plane, their sign flips with the noise, and right joins of the head were refused as
+// mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as RFRM's middle piece began
+// beside RFRM's own track (a ghost the tracker followed first) and so could never join it, and
+// blocked the later piece as a rival; a join by rigid partners may now drop up to 12 shared
+// frames.
+INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
+                         ::testing::Values(Case{"no-left-arm", 5}, Case{"full41", 2}), CaseName);
+
 // Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed
-// 2: 44, 0.99936; seed 4: 45, 0.99301; upper seed 3: 37 for 27, 0.99934; no-left-arm seed 5: 37
-// for 35, 0.99721; random seed 6: 59 for 51, 0.98674; the demo's take (seed 7, 10 % occlusion,
-// above): 43 for 41, 0.99993. Before the cut of swapped fragments and the stricter
-// single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708
-// (demo 0.99859). Before the minimum-cost association, the speed gate, the 3-frame coasting and
-// the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986,
-// 0.961 (and before the group, handedness and range evidence: 61, 52, 58, 50, 43, 69 tracks and
-// 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left: markers close together on one bone
-// (the wrist pair, the foot's toe and fifth metatarsal) that reappear with one rigid partner
-// each, ghosts that follow a marker for 0.15 s or more, and studio phases where most of the body
-// is hidden at once (upper seed 3 sees 4 of 27 markers for a while). Kept, disabled, as the open
-// requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// 4: 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56 for 51, 0.98469; the
+// demo's take (seed 7, 10 % occlusion, above): 43 for 41, 1.00000. Before the joins over shared
+// frames and the relaxed ranges for a rigid group that kept its place relative to its neighbour
+// across the gap: 45, 44, 31, 56 tracks and 0.99984, 0.99421, 0.99746, 0.98705 (demo 43,
+// 0.99993). Before the handedness test asked for a tetrahedron thicker than the join tolerance:
+// 45, 45, 37, 59 tracks and 0.99984, 0.99301, 0.99934, 0.98674. Before the cut of swapped
+// fragments and the stricter single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and
+// 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost
+// association, the speed gate, the 3-frame coasting and the rival-marker test: 49, 48, 50, 50,
+// 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986, 0.961 (and before the group, handedness
+// and range evidence: 61, 52, 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976,
+// 0.956). What is left, measured: the wrist pair, equidistant from every partner, where a piece
+// of one is a rival for the other (seed 4, the demo's LWRB) and pieces carry the other's samples
+// at their ends; phases where most of the body is hidden at once (seed 1's head, whose four
+// markers vanish for 0.75 s while no rigid group near it is seen either, so nothing tells the
+// right mapping of the nearly symmetric band from the one turned half round); in the random set,
+// markers close together whose pieces carry each other's samples at their ends. Traced join by
+// join (2026-12-15): in the demo's take LWRB's first fragment (frames 0-93) was joined to a
+// piece of LWRA (470-568) by three rigid partners at 0.8 mm, the wrist pair being equidistant
+// from them all, and LWRA's own fragment before that piece (192-442) was no rival as it is not
+// seen with LWRB's (a rival must be seen with the other side); that mixed track then rivals
+// LWRB's main track for LWRB's last piece (1.6 mm against 1.0 mm, within the ambiguity ratio)
+// and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece (687-718) went onto
+// RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD (2034-2149) onto
+// RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges disagreeing.
+// Kept, disabled, as the open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
-                                           Case{"full41", 2}, Case{"full41", 4}, Case{"upper", 3},
-                                           Case{"no-left-arm", 5}, Case{"random", 6}),
+                                           Case{"full41", 4}, Case{"upper", 3},
+                                           Case{"random", 6}),
                          CaseName);
 
 }  // namespace

@@ -235,6 +235,20 @@ void Refine(const Eigen::MatrixXd& s, std::vector<std::vector<int>>* groups) {
 
 }  // namespace
 
+double PairNoiseLevel(const Eigen::MatrixXd& s, double fallback_m) {
+  const int n = static_cast<int>(s.rows());
+  std::vector<double> nearest;
+  for (int i = 0; i < n; ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < n; ++j)
+      if (j != i) best = std::min(best, s(i, j));
+    if (std::isfinite(best)) nearest.push_back(best);
+  }
+  if (nearest.empty()) return fallback_m;
+  std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
+  return nearest[nearest.size() / 2];
+}
+
 Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
                                       const MarkerClusteringOptions& options,
                                       MarkerClusteringSummary* summary) {
@@ -247,19 +261,9 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
 
   // Embedding scale from the data: a few times the typical nearest-neighbour variation (the
   // noise and soft-tissue level of markers that share a bone).
-  std::vector<double> nearest;
-  for (int i = 0; i < n; ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    for (int j = 0; j < n; ++j)
-      if (j != i) best = std::min(best, s(i, j));
-    if (std::isfinite(best)) nearest.push_back(best);
-  }
-  double scale = 0.01, noise = options.noise_floor_m;
-  if (!nearest.empty()) {
-    std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
-    noise = nearest[nearest.size() / 2];
-    scale = std::clamp(4 * noise, 0.003, 0.02);
-  }
+  double scale = 0.01;
+  const double noise = PairNoiseLevel(s, options.noise_floor_m);
+  if (noise != options.noise_floor_m) scale = std::clamp(4 * noise, 0.003, 0.02);
   sum.noise_std_m = noise;
   sum.embedding_scale_m = scale;
   Eigen::MatrixXd embedding(n, n);

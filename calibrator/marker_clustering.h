@@ -93,6 +93,10 @@ struct MarkerClusters {
   int bone_count() const { return static_cast<int>(markers_of_bone.size()); }
 };
 
+// The noise level of a rigid pair: the median over markers of the distance std to their most
+// rigid partner (nearly always a marker of their own bone); `fallback_m` when no pair was seen.
+double PairNoiseLevel(const Eigen::MatrixXd& stddev, double fallback_m);
+
 Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
                                       const MarkerClusteringOptions& options,
                                       MarkerClusteringSummary* summary);

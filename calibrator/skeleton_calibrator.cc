@@ -31,10 +31,12 @@ double LargestMotion(const LabelledSequence& s) {
   return largest;
 }
 
-// The value of a trajectory at the frame nearest to `frame` where it is present.
-bool Nearest(const std::vector<Eigen::Vector3d>& t, int frame, Eigen::Vector3d* out) {
+// The value of a trajectory at the frame nearest to `frame` where it is present, at most
+// `within` frames away (-1: anywhere).
+bool Nearest(const std::vector<Eigen::Vector3d>& t, int frame, Eigen::Vector3d* out,
+             int within = -1) {
   const int n = static_cast<int>(t.size());
-  for (int d = 0; d < n; ++d)
+  for (int d = 0; d < (within >= 0 ? std::min(n, within + 1) : n); ++d)
     for (int f : {frame - d, frame + d})
       if (f >= 0 && f < n && IsPresent(t[f])) {
         *out = t[f];
@@ -484,6 +486,14 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   Report(progress, context, "clustering markers into bones", 0.25);
   DistanceVariation variation =
       ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone hidden whole comes back as new tracks for all its markers: join them by its shape.
+  const double pair_rigid_std =
+      std::max(options.clustering.noise_floor_m,
+               options.clustering.noise_ratio * PairNoiseLevel(variation.stddev, 0));
+  sum.merged_shape_pieces = MergePiecesByShape(variation, pair_rigid_std,
+                                               {options.split_track_radius_m}, &out.labelled);
+  if (sum.merged_shape_pieces > 0)
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
   if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
   const int nb = clusters->bone_count();
@@ -612,13 +622,21 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     TreeGeometry& geometry = out.geometry;
     geometry.markers_at_rest.resize(n);
     std::vector<Eigen::Vector3d> all_rest;
+    // A bone's markers near the rest frame: a track seen only long before or after it (a piece
+    // of a marker the labelling lost) sits where the bone was then, and its place taken as the
+    // rest pose's sent the foot's forward direction, and with it every side, astray (the
+    // synthetic gym's seed 5, a foot hidden whole twice). Far tracks only for a bone with none.
+    const int near = static_cast<int>(0.5 * (seq.rate_hz > 0 ? seq.rate_hz : 120.0));
     for (int b = 0; b < n; ++b)
-      for (int m : out.markers_of_bone[b]) {
-        Eigen::Vector3d p;
-        if (Nearest(seq.positions[m], rest, &p)) {
-          geometry.markers_at_rest[b].push_back(p);
-          all_rest.push_back(p);
+      for (int within : {near, -1}) {
+        for (int m : out.markers_of_bone[b]) {
+          Eigen::Vector3d p;
+          if (Nearest(seq.positions[m], rest, &p, within)) {
+            geometry.markers_at_rest[b].push_back(p);
+            all_rest.push_back(p);
+          }
         }
+        if (!geometry.markers_at_rest[b].empty()) break;
       }
     for (const auto& j : joints) {
       geometry.joints.push_back({out.new_index[j.bone_a], out.new_index[j.bone_b]});

@@ -98,6 +98,9 @@ struct SkeletonCalibrationSummary {
   // merged after clustering, pieces merged across bones, and short pieces that merged with
   // nothing and were dropped (track_pieces.h).
   int merged_split_tracks = 0;
+  // Tracks of a bone hidden whole, joined to the tracks before the gap by the bone's shape before
+  // clustering (MergePiecesByShape).
+  int merged_shape_pieces = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;
   // Of those, the tracks seen in too few frames to show which bone they move with (fewer than

@@ -108,7 +108,170 @@ int MergeOnePass(const TrackPieceOptions& options, LabelledSequence* seq,
   return merges;
 }
 
+// Groups of tracks joined by MergePiecesByShape (union-find with the members of each root).
+struct PieceGroups {
+  std::vector<int> root;
+  std::vector<std::vector<int>> members;
+  explicit PieceGroups(int n) : root(n), members(n) {
+    for (int i = 0; i < n; ++i) {
+      root[i] = i;
+      members[i] = {i};
+    }
+  }
+  int Find(int i) const {
+    while (root[i] != i) i = root[i];
+    return i;
+  }
+};
+
+// How well the triangle (a, p, q) matches (b, r, t) with a->b, p->r, q->t: the worst difference
+// of corresponding sides' mean lengths (metres; +inf when a pair is not rigid or a corresponding
+// pair is two different tracks seen together) and the tolerance of that difference.
+struct TriangleFit {
+  double difference_m = std::numeric_limits<double>::infinity();
+  double tolerance_m = 0;
+};
+TriangleFit FitTriangle(const DistanceVariation& v, double rigid_std, double radius_m,
+                        const std::vector<char>& apart_rows, int n, int a, int p, int q, int b,
+                        int r, int t) {
+  auto apart = [&](int x, int y) { return x == y || apart_rows[x * n + y]; };
+  TriangleFit fit;
+  // Three pieces for three pieces: with a partner seen on both sides (a marker of the bone that
+  // stayed in view), a and b are only known to lie at the same distances from two points, which
+  // a marker's mirror image across their line does too (the demo take's two-actor trunk: a
+  // piece of one marker matched another at 0.18 mm); MergeTrackPiecesAcrossBones places such
+  // pieces frame by frame instead.
+  if (p == r || q == t || p == q || r == t) return fit;
+  if (!apart(a, b) || !apart(p, r) || !apart(q, t)) return fit;
+  // Pieces of one bone follow each other in the same order: a before b, p before r.
+  const int order = apart_rows[a * n + b];
+  if (apart_rows[p * n + r] != order || apart_rows[q * n + t] != order) return fit;
+  const int sides[3][4] = {{a, p, b, r}, {a, q, b, t}, {p, q, r, t}};
+  double worst = 0;
+  for (const auto& side : sides) {
+    const double sx = v.stddev(side[0], side[1]), su = v.stddev(side[2], side[3]);
+    if (!(sx <= rigid_std) || !(su <= rigid_std)) return fit;
+    // Two standard deviations of the pair distances (the mean of a pose-dependent soft tissue
+    // shifts with the poses of each piece), at least 2 mm, at most the radius.
+    fit.tolerance_m = std::max(fit.tolerance_m, std::clamp(3 * std::hypot(sx, su), 0.002, radius_m));
+    worst = std::max(worst, std::abs(v.mean(side[0], side[1]) - v.mean(side[2], side[3])));
+  }
+  fit.difference_m = worst;
+  return fit;
+}
+
+// The side difference of a->b in the triangle (b, r, t) when it fits, +inf when it does not or
+// when a could nearly as well be r or t (the synthetic gym's foot: sides of 113.0, 112.0 and
+// 105.6 mm; a triangle with two sides alike fits its mirror image too, unless time tells them
+// apart): every such alternative must differ by a quarter of the tolerance more.
+double UniqueMisfit(const DistanceVariation& v, double rigid_std, double radius_m,
+                    const std::vector<char>& apart, int n, int a, int p, int q, int b, int r,
+                    int t) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const TriangleFit fit = FitTriangle(v, rigid_std, radius_m, apart, n, a, p, q, b, r, t);
+  if (!(fit.difference_m <= fit.tolerance_m)) return inf;
+  const int others[4][3] = {{r, b, t}, {r, t, b}, {t, b, r}, {t, r, b}};
+  for (const auto& o : others)
+    if (FitTriangle(v, rigid_std, radius_m, apart, n, a, p, q, o[0], o[1], o[2]).difference_m <
+        fit.difference_m + 0.25 * fit.tolerance_m)
+      return inf;
+  return fit.difference_m;
+}
+
 }  // namespace
+
+int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
+                       const TrackPieceOptions& options, LabelledSequence* sequence) {
+  const int n = sequence->marker_count();
+  std::vector<int> seen(n, 0);
+  for (int m = 0; m < n; ++m)
+    for (int f = 0; f < sequence->frame_count; ++f) seen[m] += sequence->present(m, f);
+  std::vector<int> first(n, -1), last(n, -1);
+  for (int m = 0; m < n; ++m)
+    for (int f = 0; f < sequence->frame_count; ++f)
+      if (sequence->present(m, f)) {
+        if (first[m] < 0) first[m] = f;
+        last[m] = f;
+      }
+  // apart[a * n + b]: the two tracks share (almost) no frame and follow each other: 1 when a
+  // comes first, 2 when b does, 0 when they are seen together or interleave.
+  std::vector<char> apart(static_cast<size_t>(n) * n, 0);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) {
+      if (a == b || first[a] < 0 || first[b] < 0) continue;
+      const double shared = options.max_shared_fraction * std::min(seen[a], seen[b]);
+      if (v.count(a, b) > shared) continue;
+      if (last[a] <= first[b] + shared) apart[a * n + b] = 1;
+      else if (last[b] <= first[a] + shared) apart[a * n + b] = 2;
+    }
+  std::vector<std::vector<int>> partners(n);
+  for (int a = 0; a < n; ++a)
+    for (int p = 0; p < n; ++p)
+      if (p != a && v.stddev(a, p) <= rigid_std_m) partners[a].push_back(p);
+  std::vector<std::pair<double, std::pair<int, int>>> candidates;  // (misfit, (a, b))
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (!apart[a * n + b] || seen[a] < options.min_piece_frames ||
+          seen[b] < options.min_piece_frames)
+        continue;
+      double best = std::numeric_limits<double>::infinity();
+      for (int p : partners[a])
+        for (int q : partners[a])
+          for (int r : partners[b])
+            for (int t : partners[b])
+              if (p < q && r != t)
+                best = std::min(best, UniqueMisfit(v, rigid_std_m, options.radius_m, apart, n, a,
+                                                   p, q, b, r, t));
+      if (std::isfinite(best)) candidates.push_back({best, {a, b}});
+    }
+  // A track with two candidates that are not pieces of one marker themselves is ambiguous.
+  std::vector<std::pair<double, std::pair<int, int>>> unique;
+  for (const auto& c : candidates) {
+    const auto [a, b] = c.second;
+    bool ambiguous = false;
+    for (const auto& o : candidates) {
+      const auto [x, y] = o.second;
+      if (o.second == c.second) continue;
+      for (const auto& [mine, theirs, other] :
+           {std::tuple(a, x, y), std::tuple(a, y, x), std::tuple(b, x, y), std::tuple(b, y, x)})
+        if (mine == theirs && other != a && other != b &&
+            !apart[other * n + (mine == a ? b : a)])
+          ambiguous = true;
+    }
+    if (!ambiguous) unique.push_back(c);
+  }
+  candidates = std::move(unique);
+  std::sort(candidates.begin(), candidates.end());
+  PieceGroups groups(n);
+  int merges = 0;
+  for (const auto& [misfit, ab] : candidates) {
+    const int ra = groups.Find(ab.first), rb = groups.Find(ab.second);
+    if (ra == rb) continue;
+    bool all_apart = true;
+    for (int x : groups.members[ra])
+      for (int y : groups.members[rb]) all_apart = all_apart && apart[x * n + y];
+    if (!all_apart) continue;
+    const int into = std::min(ra, rb), from = std::max(ra, rb);
+    groups.root[from] = into;
+    groups.members[into].insert(groups.members[into].end(), groups.members[from].begin(),
+                                groups.members[from].end());
+    groups.members[from].clear();
+    ++merges;
+  }
+  if (merges == 0) return 0;
+  std::vector<char> gone(n, 0);
+  for (int m = 0; m < n; ++m) {
+    const int into = groups.Find(m);
+    if (into == m) continue;
+    auto& track = sequence->positions[into];
+    for (int f = 0; f < sequence->frame_count; ++f)
+      if (sequence->present(m, f) && !IsPresent(track[f])) track[f] = sequence->positions[m][f];
+    gone[m] = 1;
+  }
+  std::vector<std::vector<int>> no_clusters;
+  RemoveTracks(gone, sequence, &no_clusters);
+  return merges;
+}
 
 int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequence* sequence,
                                 std::vector<std::vector<int>>* clusters) {

@@ -418,20 +418,16 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(PipelineCase{"ThreeMarkersPerBone", Case(1, 1.0, 0, 0, true)},
                       PipelineCase{"TallWithGhosts", Case(2, 1.1, 0, 2, true)},
                       PipelineCase{"SmallFourMarkers", Case(3, 0.88, 4, 1, true)},
-                      PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)}),
-    [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
-
-// Not met: in a world with Y up and the actor facing away. Measured 2026-12-15 (late): the tree
-// found does not fit the humanoid template at all ("the structure does not fit"), so no bone is
-// named and 45 markers are on a bone of the wrong name; a pair of bones keeps its distances within
-// 0.7 mm std (a joint that barely moved). Earlier the tree was right and the limbs mirrored.
-INSTANTIATE_TEST_SUITE_P(
-    DISABLED_Bodies, CalibratorPipeline,
-    ::testing::Values(
-        PipelineCase{"WorldYUpFacingAway",
-                     Case(5, 1.0, 0, 1, true,
-                          Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())) *
-                              Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ())))}),
+                      PipelineCase{"LegsAndTrunkOnly", Case(4, 1.0, 0, 0, false)},
+                      // A world with Y up and the actor facing away; its left foot is hidden
+                      // whole twice (frames ~575-697 and ~1047-1227), which comes out as three
+                      // generations of tracks for its three markers (MergePiecesByShape).
+                      PipelineCase{"WorldYUpFacingAway",
+                                   Case(5, 1.0, 0, 1, true,
+                                        Eigen::Quaterniond(Eigen::AngleAxisd(
+                                            -M_PI / 2, Eigen::Vector3d::UnitX())) *
+                                            Eigen::Quaterniond(Eigen::AngleAxisd(
+                                                2.5, Eigen::Vector3d::UnitZ())))}),
     [](const ::testing::TestParamInfo<PipelineCase>& info) { return info.param.name; });
 
 // The studio's gym motion (services/sim): the real 41-marker set and partial sets, bones with

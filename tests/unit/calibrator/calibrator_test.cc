@@ -598,10 +598,12 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (2026-12-15, after the late merge): every body
-// gives a skeleton, but with markers on the wrong bone (Full41Seed1 3, Seed2 8, Seed3 28 with the
-// trunk misnamed, NoLeftArmSeed5 7, NoRightLegSeed6 7), model joint RMS 37, 40, 96, 9.4, 7.4 mm
-// (per frame 29, 56, 528, 10.4, 7.3 mm) and worst length 9.4, 75, 2.3, 2.8, 2.6 %.
+// Not met: the whole pipeline from shuffled clouds (2026-12-15, after the shape merge of a bone
+// hidden whole; unchanged by it): every body gives a skeleton, but with markers on the wrong bone
+// (Full41Seed1 1, Seed2 5, Seed3 28 with the sides mirrored, NoLeftArmSeed5 7, NoRightLegSeed6 6),
+// model joint RMS 27, 32, 84, 9.4, 7.1 mm (per frame 22, 32, 432, 10.4, 7.3 mm) and worst length
+// 3.0, 71, 46, 2.8, 2.5 %. Seed1: the LeftLowerArm joint 63 mm off and a RightHand of one marker;
+// Seed2: a Neck bone of one marker and the Head length -71 %.
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();
@@ -624,16 +626,27 @@ INSTANTIATE_TEST_SUITE_P(
                       StudioCase{"NoRightLegSeed6", 6, "no-right-leg", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met: the upper body gets the right tree shape and arms (shoulder, elbow, wrist joints
-// 2.6-14 mm) but the trunk misnamed: 8 markers on the wrong bone and the Chest and Head joints
-// ~300 mm from the truth (joint RMS 170 mm overall).
+// Not met (2026-12-15, from the truth's trajectories): the tree and the arms are right (shoulder,
+// elbow, wrist joints 2.6-5.4 mm per frame), but the head's four markers (LFHD..RBHD) are named
+// Hips and the pelvis's four (LFWT..RBWT) Head: 8 markers on the wrong bone, the Chest and Head
+// joints 297 and 296 mm off (the swap's lumbar-to-neck distance) and the upper arms 11 % long.
+// Without legs the trunk is a chain pelvis - chest - head whose two ends are both leaves, so the
+// structure allows either end as the Hips and only the template's length term chooses; nothing
+// in it tells a pelvis from a head. From the clouds the structure does not fit the template at all
+// (29 markers on no named bone).
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Fails today; see the note above the pipeline cases. 2026-12-15: refused, "the skeleton's tree
-// does not fit: 1 of 12 bones join it nowhere" (a bone of 5 markers no joint centre reaches).
+// Not met (2026-12-15): refused, "1 of 12 bones join it nowhere" (a bone of 5 tracks). The
+// labelling gives 32 tracks for 22 markers; with two markers per bone a lost marker's pieces have
+// no bone of three to be placed on (MergeTrackPiecesAcrossBones) and no rigid triangle
+// (MergePiecesByShape), and pieces never seen together carry no distance evidence, so pieces of
+// different bones cluster together: the bone left out holds three pieces of LeftFoot M15 (frames
+// 620-790, 805-971, 1063-1223) and two of RightFoot M21 (389-1031, 1206-1398); another holds
+// LeftFoot M14 (0-581) with LeftLowerLeg M13 (664-1430), and the head's two markers come as two
+// bones of two pieces each.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});

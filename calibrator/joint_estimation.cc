@@ -599,6 +599,8 @@ double RotationSpread(const BoneMotion& fa, const BoneMotion& fb, double* second
   return std::sqrt(std::max(0.0, eig.eigenvalues()(2)));
 }
 
+}  // namespace
+
 // The direction in which the data leave a joint centre free. Seen from the parent's frame, every
 // marker of the child stays at a constant distance from the centre; the Gauss-Newton matrix of
 // those distances' variances about `centre` has one small eigenvalue for a hinge (any point of
@@ -633,6 +635,8 @@ double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
   *axis = eig.eigenvectors().col(0);
   return std::sqrt(std::max(0.0, eig.eigenvalues()(0)) / std::max(1e-12, eig.eigenvalues()(1)));
 }
+
+namespace {
 
 // A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
 // A joint is taken for a hinge when the child's markers leave its centre free along one

@@ -107,6 +107,14 @@ JointEstimate SolveJointAllFrames(const LabelledSequence& sequence, const BoneMo
                                   const BoneMotion& b, const JointEstimationOptions& options,
                                   const JointEstimate& initial);
 
+// The direction in which the data leave a joint centre free, seen from the parent's frame: the
+// child's markers keep their distances to every point of a hinge's axis. Returns sqrt(smallest /
+// middle eigenvalue) of the Gauss-Newton matrix of those distances' variances about `centre` (the
+// parent's frame), `axis` that direction; -1 with too few frames.
+double FreeDirection(const LabelledSequence& sequence, const BoneMotion& parent,
+                     const std::vector<int>& child_markers, const Eigen::Vector3d& centre,
+                     Eigen::Vector3d* axis);
+
 // Stratified pseudo-random frames where many markers are seen: one per equal slice of the
 // sequence.
 std::vector<int> SampleFrames(const LabelledSequence& sequence, int count, uint64_t seed);

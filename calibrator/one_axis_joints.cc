@@ -150,9 +150,17 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
       along += u.dot(a_from_world * far);
       ++n_along;
     }
+    if (measured.one_axis && n_centre >= options.min_frames) {
+      centre /= n_centre;
+      // Only where the data leave the centre free, as a hinge's: a knee that also turned about
+      // its other axes (CMU 85_12's left knee, 0.66) has its place along the axis fixed by them,
+      // and moving it there (46 mm) raised its joint cost from 5.1 to 12.7 mm.
+      Eigen::Vector3d free_direction;
+      measured.freedom = FreeDirection(sequence, fa, markers_of_bone[b], centre, &free_direction);
+      if (measured.freedom < 0 || measured.freedom > options.max_freedom) measured.one_axis = false;
+    }
     if (measured.one_axis && n_centre >= options.min_frames && n_along >= options.min_frames &&
         u_b.norm() > 0) {
-      centre /= n_centre;
       u_b.normalize();
       const double shift =
           std::clamp(along / n_along - u.dot(centre), -options.max_shift_m, options.max_shift_m);

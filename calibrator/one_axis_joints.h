@@ -3,13 +3,15 @@
 // every point of that axis: the joint fit (joint_estimation.h) fixes the axis, and where on it the
 // centre lands is noise and the weak prior. On CMU 01_01 that put the shoulders about 125 mm
 // medial. This finds such joints from the spread of their relative rotations per axis (the square
-// roots of the eigenvalues of the rotation vectors' covariance about their mean) and puts each one
+// roots of the eigenvalues of the rotation vectors' covariance about their mean), keeps those whose
+// centre the data leave free along a direction (FreeDirection, the hinge test's measure: a knee
+// that also turned a little about its other axes is fixed by them) and puts each one
 // on its axis the way a limb swings: in the plane, perpendicular to the axis, that holds the
 // child's far end (its one child joint, else the centroid of its markers), averaged over every
 // frame. The limb then swings in a plane through its own joints, and its length is the distance
 // of its far end from the axis. Each joint placed so is warned: "moved about one axis only".
 // On 01_01 the shoulders (spreads 19.8 / 4.9 / 3.4 and 16.8 / 2.8 / 2.4 degrees) moved 178 and
-// 140 mm laterally into the planes of their elbows: humeri 357 and 368 mm -> 307 and 337 (01.asf
+// 140 mm laterally into the planes of their elbows: humeri 357 and 368 mm -> 306 and 337 (01.asf
 // 281 and 296). The studio's gym bodies keep their model joint RMS (5.8, 7.0, 5.0, 5.7, 5.4 mm).
 //
 // Joints already placed on their axis as hinges (JointEstimate::hinge) are left alone.
@@ -31,6 +33,9 @@ struct OneAxisJointOptions {
   // ... and it turned at least this much about its main axis (RMS about the mean, radians): a
   // joint that barely moved is undetermined in every direction, not along one axis.
   double min_main_rotation_rad = 0.15;
+  // ... and the data leave its centre free along a direction (FreeDirection in
+  // joint_estimation.h: the same bound as JointEstimationOptions::hinge_ratio).
+  double max_freedom = 0.5;
   // Frames both bones need to have a frame in, for the spreads to be measured.
   int min_frames = 60;
   // Largest move of a centre along its axis, metres (a far end that is itself wrong must not
@@ -46,6 +51,8 @@ struct OneAxisJoint {
   // Whether it moved about one axis only, and how far its centre was moved along that axis.
   bool one_axis = false;
   double shift_m = 0;
+  // How free the data leave its centre (FreeDirection; -1 when not measured).
+  double freedom = -1;
 };
 
 struct OneAxisJointsSummary {

@@ -317,8 +317,8 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 }
 
 // Not met: the long bones of 01_01 against 01.asf (2026-12-15, from the file's labels and from
-// shuffled clouds alike): tibias 420 and 433 mm (-0.7 %, +2.1 %), femurs 453 and 450 mm (+12 %,
-// +7 %), humeri 307 and 337 mm (+9 %, +14 %; 357 and 368 before the one-axis rule), radii not
+// shuffled clouds alike): tibias 424 and 433 mm (+0.3 %, +2.1 %), femurs 454 and 452 mm (+12 %,
+// +8 %), humeri 306 and 337 mm (+9 %, +14 %; 357 and 368 before the one-axis rule), radii not
 // measured (the wrists barely move: no hand bone, so no wrist joint). Against Vicon's own joint
 // centres (01.asf posed by 01_01.amc every 50th frame, ASF y up = C3D z, aligned on the ankles,
 // which then agree within 10-28 mm): the hips 35 and 19 mm high and 37 and 24 mm forward, the
@@ -361,7 +361,7 @@ TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
 }
 
 // From shuffled clouds, what is met of 01_01's long bones against 01.asf: the tibias within 5 %
-// (420 and 433 mm, -0.7 % and +2.1 %). The humeri are within 15 % (307 and 337 mm, +9 % and
+// (424 and 433 mm, +0.3 % and +2.1 %). The humeri are within 15 % (306 and 337 mm, +9 % and
 // +14 %) since the shoulders, which the arms swing about one axis only, are put on that axis in
 // the plane of the elbow (one_axis_joints.h); they were 357 and 368 mm (+27 %, +24 %) with the
 // centres left where the fit's prior put them, about 120 and 80 mm medial. The report says so.
@@ -381,8 +381,8 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
   EXPECT_EQ(one_axis.warnings.size(), static_cast<size_t>(one_axis.placed));
 }
 
-// Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 453 and
-// 450 mm (+12 %, +7 %), humeri 307 and 337 mm (+9 %, +14 %), radii not measured (no hand bone).
+// Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 454 and
+// 452 mm (+12 %, +8 %), humeri 306 and 337 mm (+9 %, +14 %), radii not measured (no hand bone).
 // Against 01.asf posed by 01_01.amc (every 50th frame, ASF y up = C3D z, aligned on the ankles)
 // the hips are 35 and 19 mm high and 37 and 24 mm forward, the shoulders 27 and 28 mm high: each
 // centre lies too far from its child's markers. The hips' parent frame decides much of it: in

@@ -98,6 +98,23 @@ TEST(CalibratorOneAxisJoints, AJointThatTurnedAboutTwoAxesKeepsItsCentre) {
   EXPECT_EQ(joints[0].world, before);
 }
 
+// A swing mostly about one axis (the second's spread 0.17 of the main) but with enough turning
+// about the second for the child's markers to fix the centre along the axis (FreeDirection 0.66):
+// the data place it, and the rule leaves it where they put it.
+TEST(CalibratorOneAxisJoints, ACentreTheDataFixAlongTheAxisIsLeftAlone) {
+  const OneAxisScene scene = MakeOneAxisScene(0.1);
+  std::vector<JointEstimate> joints = {OffAxisJoint(scene, 0.1)};
+  const std::vector<Eigen::Vector3d> before = joints[0].world;
+  OneAxisJointsSummary summary;
+  PlaceOneAxisJoints(scene.sequence, {{0, 1, 2, 3}, {4, 5, 6, 7}}, {}, &joints, &summary);
+  ASSERT_EQ(summary.joints.size(), 1u);
+  EXPECT_LT(summary.joints[0].spread_rad[1], 0.3 * summary.joints[0].spread_rad[0]);
+  EXPECT_GT(summary.joints[0].freedom, OneAxisJointOptions{}.max_freedom);
+  EXPECT_FALSE(summary.joints[0].one_axis);
+  EXPECT_EQ(summary.placed, 0);
+  EXPECT_EQ(joints[0].world, before);
+}
+
 // A hinge already placed on its axis (JointEstimate::hinge) is measured and left alone.
 TEST(CalibratorOneAxisJoints, AHingeAlreadyPlacedIsLeftAlone) {
   const OneAxisScene scene = MakeOneAxisScene(0.02);

@@ -56,6 +56,18 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
     local.push_back({{"cost_before_mm", Mm(s.local_frames.cost_before_m[i])},
                      {"cost_after_mm", Mm(s.local_frames.cost_after_m[i])}});
   j["joints_in_local_frames"] = local;
+  nlohmann::json one_axis = nlohmann::json::array();
+  for (const OneAxisJoint& o : s.local_frames.one_axis.joints) {
+    if (o.bone.empty() || o.parent.empty() || o.bone == o.parent) continue;
+    one_axis.push_back({{"bone", o.bone},
+                        {"parent", o.parent},
+                        {"rotation_spread_deg", {Deg(o.spread_rad[0]), Deg(o.spread_rad[1]),
+                                                 Deg(o.spread_rad[2])}},
+                        {"freedom", o.freedom},
+                        {"placed_on_axis", o.one_axis},
+                        {"moved_mm", Mm(o.shift_m)}});
+  }
+  j["one_axis_joints"] = one_axis;
   nlohmann::json bones = nlohmann::json::array();
   const auto proto = c.skeleton.ToProto();
   for (size_t i = 0; i < s.parameters.bones.size(); ++i) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "calibrator/bone_motion.h"
 #include "services/model/kinematics.h"
@@ -99,6 +100,17 @@ bool FarEnd(const LabelledSequence& s, const std::vector<int>& child_markers,
 
 }  // namespace
 
+std::string OneAxisWarning(const OneAxisJoint& joint, const std::string& name) {
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "the joint of %s moved about one axis only (RMS %.1f deg about it, %.1f deg about "
+                "the next): its centre along that axis is estimated from the markers (moved "
+                "%.0f mm)",
+                name.c_str(), joint.spread_rad[0] * 180 / M_PI, joint.spread_rad[1] * 180 / M_PI,
+                joint.shift_m * 1000);
+  return text;
+}
+
 void PlaceOneAxisJoints(const LabelledSequence& sequence,
                         const std::vector<std::vector<int>>& markers_of_bone,
                         const OneAxisJointOptions& options, std::vector<JointEstimate>* joints,
@@ -116,7 +128,9 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
     const BoneMotion& fa = frames[a];
     const BoneMotion& fb = frames[b];
     if (!fa.rigid || !fb.rigid) continue;
-    OneAxisJoint measured{a, b};
+    OneAxisJoint measured;
+    measured.bone_a = a;
+    measured.bone_b = b;
     Eigen::Vector3d u;
     if (!RotationSpreads(fa, fb, options.min_frames, &measured.spread_rad, &u)) continue;
     measured.one_axis = !joint.hinge &&
@@ -173,12 +187,8 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
       joint.centre_in_b += shift * u_b;
       measured.shift_m = shift;
       ++sum.placed;
-      sum.warnings.push_back(
-          "the joint of bones " + std::to_string(a) + " and " + std::to_string(b) +
-          " moved about one axis only (RMS " + std::to_string(measured.spread_rad[0] * 180 / M_PI) +
-          " deg about it, " + std::to_string(measured.spread_rad[1] * 180 / M_PI) +
-          " deg about the next): its centre along that axis is estimated from the markers (moved " +
-          std::to_string(shift * 1000) + " mm)");
+      sum.warnings.push_back(OneAxisWarning(
+          measured, "bones " + std::to_string(a) + " and " + std::to_string(b)));
     } else {
       measured.one_axis = false;
     }

@@ -53,7 +53,13 @@ struct OneAxisJoint {
   double shift_m = 0;
   // How free the data leave its centre (FreeDirection; -1 when not measured).
   double freedom = -1;
+  // The skeleton's names of the child and parent bone, once the calibration has named them
+  // (empty for a joint that is not in the skeleton).
+  std::string bone, parent;
 };
+
+// The warning for a joint placed on its axis; `name` says which joint ("LeftUpperArm to Hips").
+std::string OneAxisWarning(const OneAxisJoint& joint, const std::string& name);
 
 struct OneAxisJointsSummary {
   // Every joint with a frame on both sides, in the order of the joints given.

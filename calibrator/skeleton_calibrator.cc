@@ -414,6 +414,25 @@ void FoldStrayLeafMarkers(const Eigen::MatrixXd& stddev, const Build& build,
   *naming = MatchHumanoidTemplate(static_cast<int>(kept->markers_of_bone.size()), kept->geometry);
 }
 
+// Names the joints the one-axis rule measured after the skeleton's bones (by a marker of each
+// side, `markers` in the order of `one_axis->joints`) and warns of each one it placed.
+void NameOneAxisJoints(const SkeletonCalibration& out,
+                       const std::vector<std::pair<int, int>>& markers,
+                       OneAxisJointsSummary* one_axis, std::vector<std::string>* warnings) {
+  auto name_of = [&](int marker) -> std::string {
+    if (marker < 0 || marker >= static_cast<int>(out.bone_of_marker.size())) return {};
+    const int bone = out.bone_of_marker[marker];
+    return bone >= 0 ? out.skeleton.bone(bone).name : std::string();
+  };
+  for (size_t i = 0; i < one_axis->joints.size() && i < markers.size(); ++i) {
+    OneAxisJoint& j = one_axis->joints[i];
+    j.parent = name_of(markers[i].first);
+    j.bone = name_of(markers[i].second);
+    if (j.one_axis && !j.bone.empty() && !j.parent.empty() && j.bone != j.parent)
+      warnings->push_back(OneAxisWarning(j, j.bone + " to " + j.parent));
+  }
+}
+
 }  // namespace
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
@@ -560,6 +579,12 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<JointEstimate> solved = grown.joints;
   SolveJointsInLocalFrames(seq, variation.stddev, clustered, options.joints, options.local_frames,
                            &solved, &sum.local_frames);
+  // A marker of each bone of every joint measured for a one-axis motion, to name it at the end:
+  // the clusters are renumbered below.
+  std::vector<std::pair<int, int>> one_axis_markers;
+  for (const OneAxisJoint& j : sum.local_frames.one_axis.joints)
+    one_axis_markers.push_back({clustered[j.bone_a].empty() ? -1 : clustered[j.bone_a][0],
+                                clustered[j.bone_b].empty() ? -1 : clustered[j.bone_b][0]});
   sum.sample_costs = grown.sample_costs;
   for (int b : grown.unattached) {
     std::string markers;
@@ -734,6 +759,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   // Collect the warnings of every step.
   for (const auto* w : {&sum.clustering.warnings, &sum.parameters.warnings})
     sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
+  NameOneAxisJoints(out, one_axis_markers, &sum.local_frames.one_axis, &sum.warnings);
   if (!sum.unused_markers.empty())
     sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +
                            " markers are on no bone of the skeleton");

@@ -379,6 +379,19 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
   for (const auto& w : one_axis.warnings) std::cout << "one axis: " << w << "\n";
   EXPECT_GE(one_axis.placed, 2);
   EXPECT_EQ(one_axis.warnings.size(), static_cast<size_t>(one_axis.placed));
+  // The calibration's own warnings name the shoulders by the skeleton's bones.
+  for (const char* shoulder : {"LeftUpperArm to Hips", "RightUpperArm to Hips"}) {
+    const auto named = std::find_if(
+        c->summary.warnings.begin(), c->summary.warnings.end(), [&](const std::string& w) {
+          return w.find(std::string("the joint of ") + shoulder + " moved about one axis only") !=
+                 std::string::npos;
+        });
+    EXPECT_NE(named, c->summary.warnings.end()) << shoulder;
+  }
+  const nlohmann::json report = SequenceReport(c.value());
+  int placed_in_report = 0;
+  for (const auto& j : report["one_axis_joints"]) placed_in_report += j["placed_on_axis"] ? 1 : 0;
+  EXPECT_EQ(placed_in_report, one_axis.placed) << report["one_axis_joints"].dump();
 }
 
 // Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 454 and

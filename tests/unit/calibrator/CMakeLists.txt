@@ -22,3 +22,6 @@ mocap_add_test(NAME calibrator_template_test SOURCES template_matching_test.cc
 
 mocap_add_test(NAME calibrator_one_axis_joints_test SOURCES one_axis_joints_test.cc
   LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_joint_bound_test SOURCES joint_bound_test.cc
+  LIBS mocap_calibrator mocap_calibrator_test_data)

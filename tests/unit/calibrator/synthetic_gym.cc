@@ -190,4 +190,16 @@ Result<GymSequence> MakeStudioGym(const sim::ScenarioOptions& options) {
   return out;
 }
 
+LabelledSequence TruthTrajectories(const GymSequence& gym) {
+  LabelledSequence s;
+  s.rate_hz = gym.clouds.rate_hz;
+  s.frame_count = gym.clouds.frame_count();
+  s.positions.assign(gym.truth.marker_count(),
+                     std::vector<Eigen::Vector3d>(s.frame_count, MissingPoint()));
+  for (int f = 0; f < s.frame_count; ++f)
+    for (size_t i = 0; i < gym.labels[f].size(); ++i)
+      if (gym.labels[f][i] >= 0) s.positions[gym.labels[f][i]][f] = gym.clouds.frames[f][i];
+  return s;
+}
+
 }  // namespace mocap::calibrator::testing

@@ -55,4 +55,8 @@ GymSequence MakeGymSequence(const GymOptions& options);
 // emits them.
 Result<GymSequence> MakeStudioGym(const sim::ScenarioOptions& options);
 
+// Trajectories with the truth's identities (gaps where the studio occluded a marker): the
+// calibration's steps after labelling on their own, whatever the labelling does.
+LabelledSequence TruthTrajectories(const GymSequence& gym);
+
 }  // namespace mocap::calibrator::testing

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 
@@ -340,15 +341,32 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ExpectLongBonesMatchTheAsf(c->skeleton, AllLongBones());
 }
 
+// 01_01 calibrated from its points shuffled in every frame (seed 101), once per run: the tests
+// below read the same calibration.
+const SkeletonCalibration* Cmu0101FromClouds(const std::string& path) {
+  static std::optional<Result<SkeletonCalibration>> calibrated;
+  if (!calibrated) {
+    Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+    if (!clouds.ok()) {
+      ADD_FAILURE() << clouds.status().message();
+      return nullptr;
+    }
+    calibrated.emplace(CalibrateSkeleton(clouds.value(), {}));
+    if (calibrated->ok()) PrintSummary(calibrated->value());
+  }
+  if (!calibrated->ok()) {
+    ADD_FAILURE() << calibrated->status().message();
+    return nullptr;
+  }
+  return &calibrated->value();
+}
+
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
 // labelling drops the ghost RBAC-1), its trunk one bone.
 TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
-  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
-  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  PrintSummary(c.value());
+  const SkeletonCalibration* c = Cmu0101FromClouds(path);
+  ASSERT_NE(c, nullptr);
   EXPECT_TRUE(c->summary.naming.matched);
   EXPECT_EQ(c->skeleton.bone(0).name, "Hips");
   EXPECT_EQ(c->skeleton.marker_count(), 41);
@@ -356,7 +374,7 @@ TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
                            "RightLowerLeg", "LeftFoot", "RightFoot", "LeftUpperArm",
                            "RightUpperArm", "LeftLowerArm", "RightLowerArm"})
     EXPECT_GE(c->skeleton.FindBone(bone), 0) << bone;
-  const nlohmann::json report = SequenceReport(c.value());
+  const nlohmann::json report = SequenceReport(*c);
   EXPECT_EQ(report["template_covers"]["Hips"].size(), 2u) << report["template_covers"].dump();
 }
 
@@ -367,11 +385,8 @@ TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {
 // centres left where the fit's prior put them, about 120 and 80 mm medial. The report says so.
 TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
-  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
-  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  PrintSummary(c.value());
+  const SkeletonCalibration* c = Cmu0101FromClouds(path);
+  ASSERT_NE(c, nullptr);
   ASSERT_TRUE(c->summary.naming.matched);
   ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftLowerLeg", "RightLowerLeg"});
   ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperArm", "RightUpperArm"}, 0.15);
@@ -388,7 +403,7 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
         });
     EXPECT_NE(named, c->summary.warnings.end()) << shoulder;
   }
-  const nlohmann::json report = SequenceReport(c.value());
+  const nlohmann::json report = SequenceReport(*c);
   int placed_in_report = 0;
   for (const auto& j : report["one_axis_joints"]) placed_in_report += j["placed_on_axis"] ? 1 : 0;
   EXPECT_EQ(placed_in_report, one_axis.placed) << report["one_axis_joints"].dump();
@@ -409,11 +424,8 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
 // A likely cause, not yet shown; even the waist markers leave the hips some 30 mm high.
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
-  Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
-  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  PrintSummary(c.value());
+  const SkeletonCalibration* c = Cmu0101FromClouds(path);
+  ASSERT_NE(c, nullptr);
   EXPECT_TRUE(c->summary.naming.matched);
   ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftUpperLeg", "RightUpperLeg", "LeftUpperArm",
                                            "RightUpperArm", "LeftLowerArm", "RightLowerArm"});

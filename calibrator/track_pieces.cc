@@ -60,8 +60,40 @@ Nearness NearPlace(const LabelledSequence& seq, int piece, int track,
   return out;
 }
 
-// One pass: every pair (piece, track of a cluster of three or more) that qualifies, the nearest
-// first, each track in at most one merge. Returns the merges.
+// Whether `track` keeps its place on the bone of `markers` to within `radius_m`: every marker
+// seen with it in at least `min_frames` frames keeps its distance to the track with a standard
+// deviation of at most the radius, and at least two are. Only then is the track's place in that
+// bone's frame defined as closely as a piece must come to it.
+bool KeepsPlaceOn(const LabelledSequence& seq, int track, const std::vector<int>& markers,
+                  double radius_m, int min_frames) {
+  int rigid = 0;
+  for (int p : markers) {
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (int f = 0; f < seq.frame_count; ++f)
+      if (seq.present(track, f) && seq.present(p, f)) {
+        const double d = (seq.positions[track][f] - seq.positions[p][f]).norm();
+        sum += d;
+        sum2 += d * d;
+        ++n;
+      }
+    if (n < min_frames) continue;
+    const double mean = sum / n;
+    if (std::sqrt(std::max(0.0, sum2 / n - mean * mean)) > radius_m) return false;
+    ++rigid;
+  }
+  return rigid >= 2;
+}
+
+// One pass: every pair (piece, track) that qualifies, the nearest first, each track in at most
+// one merge. A track's place is looked for on its own cluster (when it holds two other markers)
+// and on every other cluster of three or more that the track keeps its place on: a track seen
+// only while its joint held still is rigid with the bones on both sides of it, the clustering
+// put it on either, and the piece that holds the joint's motion sits at the track's place on the
+// bone the track is on, which need not be the cluster it fell in (the demo take's LTHI, whose
+// hip flexion is a piece of its own: the main track fell on the pelvis or on the knee as the rest
+// of the take tipped the clustering, and the piece is near its place on the knee side only).
+// Returns the merges.
 int MergeOnePass(const TrackPieceOptions& options, LabelledSequence* seq,
                  std::vector<std::vector<int>>* clusters, std::vector<char>* gone) {
   std::vector<int> cluster_of(seq->marker_count(), -1);
@@ -71,19 +103,26 @@ int MergeOnePass(const TrackPieceOptions& options, LabelledSequence* seq,
   for (int m = 0; m < seq->marker_count(); ++m)
     for (int f = 0; f < seq->frame_count; ++f) frames_seen[m] += seq->present(m, f);
   std::vector<std::tuple<double, int, int>> candidates;  // (closest, piece, track)
-  for (const std::vector<int>& cluster : *clusters) {
-    if (cluster.size() < 3) continue;
-    for (int track : cluster) {
-      if ((*gone)[track]) continue;
+  for (int track = 0; track < seq->marker_count(); ++track) {
+    if ((*gone)[track] || cluster_of[track] < 0) continue;
+    std::vector<int> pieces;  // the tracks that could be pieces of `track`
+    for (int piece = 0; piece < seq->marker_count(); ++piece)
+      if (!(*gone)[piece] && piece != track && cluster_of[piece] >= 0 &&
+          frames_seen[piece] >= options.min_piece_frames &&
+          RarelyTogether(*seq, piece, track, options.max_shared_fraction))
+        pieces.push_back(piece);
+    if (pieces.empty()) continue;
+    for (size_t c = 0; c < clusters->size(); ++c) {
+      const std::vector<int>& cluster = (*clusters)[c];
+      const bool own = static_cast<int>(c) == cluster_of[track];
+      if (cluster.size() < 3) continue;
       std::vector<int> partners;
       for (int p : cluster)
         if (p != track && !(*gone)[p]) partners.push_back(p);
       if (partners.size() < 2) continue;
-      for (int piece = 0; piece < seq->marker_count(); ++piece) {
-        if ((*gone)[piece] || piece == track || cluster_of[piece] < 0 ||
-            frames_seen[piece] < options.min_piece_frames)
-          continue;
-        if (!RarelyTogether(*seq, piece, track, options.max_shared_fraction)) continue;
+      if (!own && !KeepsPlaceOn(*seq, track, partners, options.radius_m, options.min_piece_frames))
+        continue;
+      for (int piece : pieces) {
         const Nearness near = NearPlace(*seq, piece, track, partners, options.radius_m);
         if (near.frames >= options.min_near_frames &&
             near.frames >= options.min_near_fraction * frames_seen[piece])

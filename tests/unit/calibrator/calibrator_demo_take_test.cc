@@ -11,6 +11,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 
@@ -45,15 +46,24 @@ struct TakeCalibration {
   std::vector<double> purity_of_track;
 };
 
-// Actor `actor`'s take, as the demo makes it, calibrated with `options`.
+// Actor `actor`'s take, as the demo makes it, calibrated with `options`; with `track_order`
+// >= 0 the labelled tracks are shuffled (by that seed) before steps 2-5.
 Result<TakeCalibration> CalibrateDemoTake(const sim::Scenario& gym, int actor,
-                                          const SkeletonCalibrationOptions& options) {
+                                          const SkeletonCalibrationOptions& options,
+                                          int track_order = -1) {
   const auto path = testing::ScratchDir() / ("gym_actor" + std::to_string(actor + 1) + ".c3d");
   Result<demo::CalibrationTrial> trial = demo::WriteCalibrationTrial(gym, actor, path);
   if (!trial.ok()) return trial.status();
   Result<PointCloudSequence> clouds = ReadPointClouds(path);
   if (!clouds.ok()) return clouds.status();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(clouds.value(), options);
+  Result<SkeletonCalibration> c = [&]() -> Result<SkeletonCalibration> {
+    if (track_order < 0) return CalibrateSkeleton(clouds.value(), options);
+    Result<LabelledSequence> labelled = LabelMarkers(clouds.value(), options.labelling, nullptr);
+    if (!labelled.ok()) return labelled.status();
+    std::mt19937_64 rng(static_cast<uint64_t>(track_order));
+    std::shuffle(labelled->positions.begin(), labelled->positions.end(), rng);
+    return CalibrateTrajectories(std::move(labelled.value()), path.string(), options);
+  }();
   if (!c.ok()) return c.status();
   TakeCalibration out;
   out.truth = gym.actors[actor].skeleton();
@@ -98,6 +108,9 @@ std::string Describe(const TakeCalibration& c) {
             << static_cast<int>(100 * c.purity_of_track[t]) << "%)";
     out << "\n";
   }
+  out << "  " << c.calibration.summary.merged_split_tracks << " split tracks merged, "
+      << c.calibration.summary.merged_shape_pieces << " by shape; "
+      << c.calibration.summary.seconds << " s\n";
   for (const auto& w : c.calibration.summary.warnings) out << "  warning: " << w << "\n";
   return out.str();
 }
@@ -181,6 +194,21 @@ TEST_P(CalibratorDemoTakeTwoActors, SkeletonMatchesTheStudioActor) {
 
 INSTANTIATE_TEST_SUITE_P(Actors, CalibratorDemoTakeTwoActors, ::testing::Values(0, 1));
 
+// Which cluster LTHI's main track falls in is decided by the rest of the take (above), and the
+// row order of the tracks is one such tip. Actor 1's skeleton matches the studio's in every
+// order of its labelled tracks.
+class CalibratorDemoTakeTrackOrders : public ::testing::TestWithParam<int> {};
+
+TEST_P(CalibratorDemoTakeTrackOrders, ActorOneOfTwoMatchesTheStudioActor) {
+  Result<sim::Scenario> gym = sim::MakeScenario(DemoGym(2));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<TakeCalibration> c = CalibrateDemoTake(gym.value(), 0, {}, GetParam());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ExpectMatchesTruth(c.value());
+}
+
+INSTANTIATE_TEST_SUITE_P(Orders, CalibratorDemoTakeTrackOrders, ::testing::Range(1, 7));
+
 // The piece rules on exact data: a rigid bone of four markers turning and moving; marker 3's
 // track is absent in frames 500-699, where a piece (sharing three frames with it, where the
 // labelling gave it a stray point) holds marker 3; it is absent again in 800-999, where a
@@ -226,6 +254,56 @@ TEST(CalibratorTrackPieces, PieceMergesIntoItsMarkerAndAPasserByDoesNot) {
     EXPECT_LT((seq.positions[3][f] - truth3[f]).norm(), 1e-12) << f;
   }
   for (int f = 800; f < 1000; ++f) EXPECT_FALSE(seq.present(3, f)) << f;
+}
+
+// The demo take's LTHI on exact data: a pelvis of three markers (0-2) and a thigh of three
+// (3-5) plus marker 6 on the thigh, the body turning and moving. The hip holds still except in
+// frames 500-699, where it flexes to 0.9 rad and back; marker 6's track is absent there, and a
+// piece (sharing four frames with it, two with a stray point) holds marker 6 with the flexion.
+// Marker 6's track is then rigid with both bones, and the clustering put it on the pelvis: its
+// piece passes its place in the pelvis frame in a few frames only, and sits at its place on the
+// thigh in every frame. The piece merges into marker 6 (which stays on the cluster it was on, to
+// be clustered afresh), keeping marker 6's own samples where both hold one.
+TEST(CalibratorTrackPieces, PieceMergesOnTheBoneItsTrackIsRigidWithNotOnlyItsCluster) {
+  constexpr int kFrames = 1200;
+  const std::vector<Eigen::Vector3d> pelvis = {{0.12, 0, 0.05}, {-0.12, 0, 0.05}, {0, 0.1, 0.08}};
+  const std::vector<Eigen::Vector3d> thigh = {
+      {0.05, 0, -0.15}, {-0.04, 0.03, -0.25}, {0, 0.05, -0.38}, {0.06, 0.04, -0.3}};
+  auto body = [](int f) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = (Eigen::AngleAxisd(0.6 * std::sin(2 * M_PI * f / 410.0), Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(0.25 * std::sin(2 * M_PI * f / 270.0), Eigen::Vector3d::UnitY()))
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(0.001 * f, 0.0005 * f, 1);
+    return t;
+  };
+  auto hip = [](int f) {
+    const double flexion = f >= 500 && f < 700 ? 0.9 * std::sin(M_PI * (f - 500) / 200.0) : 0;
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.translation() = Eigen::Vector3d(0.1, 0, 0);
+    t.linear() = Eigen::AngleAxisd(flexion, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    return t;
+  };
+  LabelledSequence seq;
+  seq.frame_count = kFrames;
+  seq.positions.assign(8, std::vector<Eigen::Vector3d>(kFrames, MissingPoint()));
+  std::vector<Eigen::Vector3d> truth6;
+  for (int f = 0; f < kFrames; ++f) {
+    for (int m = 0; m < 3; ++m) seq.positions[m][f] = body(f) * pelvis[m];
+    for (int m = 0; m < 4; ++m) seq.positions[3 + m][f] = body(f) * hip(f) * thigh[m];
+    truth6.push_back(seq.positions[6][f]);
+    if (f >= 498 && f < 702) seq.positions[7][f] = truth6[f];  // the piece
+    if (f == 498 || f == 701) seq.positions[7][f] += Eigen::Vector3d(0, 0.04, 0);
+    if (f >= 500 && f < 700) seq.positions[6][f] = MissingPoint();
+  }
+  std::vector<std::vector<int>> clusters = {{0, 1, 2, 6}, {3, 4, 5}, {7}};
+  EXPECT_EQ(MergeTrackPiecesAcrossBones({}, &seq, &clusters), 1);
+  ASSERT_EQ(seq.marker_count(), 7);
+  EXPECT_EQ(clusters, (std::vector<std::vector<int>>{{0, 1, 2, 6}, {3, 4, 5}}));
+  for (int f = 0; f < kFrames; ++f) {
+    ASSERT_TRUE(seq.present(6, f)) << f;
+    EXPECT_LT((seq.positions[6][f] - truth6[f]).norm(), 1e-12) << f;
+  }
 }
 
 }  // namespace

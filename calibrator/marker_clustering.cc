@@ -50,6 +50,45 @@ DistanceVariation ComputeDistanceVariation(const LabelledSequence& sequence,
   return v;
 }
 
+namespace {
+
+// Lloyd iterations from `centres` (k rows); returns the inertia and leaves the cluster of every
+// row in `labels`. Ties between centres go to the first, in the order the seeding gave them.
+double Lloyd(const Eigen::MatrixXd& points, Eigen::MatrixXd* centres, std::vector<int>* labels) {
+  const int n = static_cast<int>(points.rows()), k = static_cast<int>(centres->rows());
+  double cost = 0;
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    bool changed = iteration == 0;
+    cost = 0;
+    for (int i = 0; i < n; ++i) {
+      int arg = 0;
+      double dmin = std::numeric_limits<double>::infinity();
+      for (int c = 0; c < k; ++c) {
+        const double d = (points.row(i) - centres->row(c)).squaredNorm();
+        if (d < dmin) {
+          dmin = d;
+          arg = c;
+        }
+      }
+      changed |= (*labels)[i] != arg;
+      (*labels)[i] = arg;
+      cost += dmin;
+    }
+    if (!changed) break;
+    Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(k, points.cols());
+    std::vector<int> sizes(k, 0);
+    for (int i = 0; i < n; ++i) {
+      sums.row((*labels)[i]) += points.row(i);
+      ++sizes[(*labels)[i]];
+    }
+    for (int c = 0; c < k; ++c)
+      if (sizes[c] > 0) centres->row(c) = sums.row(c) / sizes[c];
+  }
+  return cost;
+}
+
+}  // namespace
+
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
                                 double* inertia) {
   const int n = static_cast<int>(points.rows());
@@ -75,36 +114,59 @@ std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restar
       for (int i = 0; i < n; ++i)
         d2[i] = std::min(d2[i], (points.row(i) - centres.row(c)).squaredNorm());
     }
-    // Lloyd iterations.
-    double cost = 0;
-    for (int iteration = 0; iteration < 100; ++iteration) {
-      bool changed = iteration == 0;
-      cost = 0;
-      for (int i = 0; i < n; ++i) {
-        int arg = 0;
-        double dmin = std::numeric_limits<double>::infinity();
-        for (int c = 0; c < k; ++c) {
-          const double d = (points.row(i) - centres.row(c)).squaredNorm();
-          if (d < dmin) {
-            dmin = d;
-            arg = c;
-          }
-        }
-        changed |= labels[i] != arg;
-        labels[i] = arg;
-        cost += dmin;
-      }
-      if (!changed) break;
-      Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(k, points.cols());
-      std::vector<int> sizes(k, 0);
-      for (int i = 0; i < n; ++i) {
-        sums.row(labels[i]) += points.row(i);
-        ++sizes[labels[i]];
-      }
-      for (int c = 0; c < k; ++c)
-        if (sizes[c] > 0) centres.row(c) = sums.row(c) / sizes[c];
-    }
+    const double cost = Lloyd(points, &centres, &labels);
     if (cost < best) {
+      best = cost;
+      best_labels = labels;
+    }
+  }
+  if (inertia) *inertia = best;
+  return best_labels;
+}
+
+std::vector<int> CanonicalOrder(const Eigen::MatrixXd& s) {
+  const int n = static_cast<int>(s.rows());
+  std::vector<std::vector<double>> keys(n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j)
+      if (j != i) keys[i].push_back(s(i, j));
+    std::sort(keys[i].begin(), keys[i].end());
+  }
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return keys[a] < keys[b]; });
+  std::vector<int> rank(n);
+  for (int r = 0; r < n; ++r) rank[order[r]] = r;
+  return rank;
+}
+
+std::vector<int> KMeansFarthestFirst(const Eigen::MatrixXd& points, const std::vector<int>& rank,
+                                     int k, int restarts, double* inertia) {
+  const int n = static_cast<int>(points.rows());
+  std::vector<int> by_rank(n);
+  for (int i = 0; i < n; ++i) by_rank[rank[i]] = i;
+  std::vector<int> best_labels(n, 0), labels(n);
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<double> d2(n);
+  Eigen::MatrixXd centres(k, points.cols());
+  const int runs = std::clamp(restarts, 1, n);
+  for (int run = 0; run < runs; ++run) {
+    // Starts spread over the canonical order; each next centre the row farthest from those
+    // chosen, the first in the canonical order on a tie.
+    centres.row(0) = points.row(by_rank[static_cast<int64_t>(run) * n / runs]);
+    for (int i = 0; i < n; ++i) d2[i] = (points.row(i) - centres.row(0)).squaredNorm();
+    for (int c = 1; c < k; ++c) {
+      int pick = by_rank[0];
+      for (int r = 1; r < n; ++r)
+        if (d2[by_rank[r]] > d2[pick]) pick = by_rank[r];
+      centres.row(c) = points.row(pick);
+      for (int i = 0; i < n; ++i)
+        d2[i] = std::min(d2[i], (points.row(i) - centres.row(c)).squaredNorm());
+    }
+    const double cost = Lloyd(points, &centres, &labels);
+    // A tie (to rounding) keeps the earlier start: the result must not hang on the summation
+    // order of the rows.
+    if (cost < best * (1 - 1e-9) - 1e-12) {
       best = cost;
       best_labels = labels;
     }
@@ -202,7 +264,13 @@ double Rigidity(const Eigen::MatrixXd& s, const std::vector<std::vector<int>>& g
 // Local search after k-means: move a marker to the cluster where its worst distance std is
 // smallest, while that lowers it. k-means minimises a sum of squares; what the skeleton needs
 // is that no bone holds a pair of markers that move relative to each other.
-void Refine(const Eigen::MatrixXd& s, std::vector<std::vector<int>>* groups) {
+void Refine(const Eigen::MatrixXd& s, const std::vector<int>& rank,
+            std::vector<std::vector<int>>* groups) {
+  // Markers and groups visited in the canonical order: the moves do not hang on the row order.
+  auto by_rank = [&](int a, int b) { return rank[a] < rank[b]; };
+  for (auto& g : *groups) std::sort(g.begin(), g.end(), by_rank);
+  std::sort(groups->begin(), groups->end(),
+            [&](const auto& a, const auto& b) { return rank[a.front()] < rank[b.front()]; });
   for (int pass = 0; pass < 10; ++pass) {
     bool moved = false;
     for (size_t g = 0; g < groups->size(); ++g) {
@@ -273,12 +341,18 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
 
   std::vector<std::vector<std::vector<int>>> by_k(n + 1), linkage(n + 1);
   Agglomerate(s, &linkage);
+  // Without the order-free seeding the refinement still visits the markers in index order.
+  std::vector<int> rank(n);
+  std::iota(rank.begin(), rank.end(), 0);
+  if (options.order_invariant) rank = CanonicalOrder(s);
   sum.rigidity_by_k.assign(n, 0);
   for (int k = 1; k <= n; ++k) {
     std::vector<int> labels =
-        KMeansPlusPlus(embedding, k, options.restarts, options.seed + k, nullptr);
+        options.order_invariant
+            ? KMeansFarthestFirst(embedding, rank, k, options.restarts, nullptr)
+            : KMeansPlusPlus(embedding, k, options.restarts, options.seed + k, nullptr);
     auto groups = Groups(labels);
-    Refine(s, &groups);
+    Refine(s, rank, &groups);
     // Of k-means++ and the linkage, the clustering whose bones are the more rigid.
     if (static_cast<int>(groups.size()) != k || Rigidity(s, linkage[k]) < Rigidity(s, groups))
       groups = linkage[k];

@@ -65,6 +65,10 @@ struct MarkerClusteringOptions {
   int restarts = 16;
   // Seed of the pseudo-random seeding (runs are reproducible).
   uint64_t seed = 20050620;
+  // Seed k-means farthest-first from starts spread over a canonical order of the markers (by
+  // their sorted rows of distance std) and refine in that order, instead of the pseudo-random
+  // D^2 sampling: the clustering then does not depend on the row order of the tracks.
+  bool order_invariant = true;
 };
 
 struct MarkerClusteringSummary {
@@ -126,5 +130,17 @@ void Agglomerate(const Eigen::MatrixXd& s, std::vector<std::vector<std::vector<i
 // `restarts` runs by inertia. Returns the cluster of every row.
 std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restarts, uint64_t seed,
                                 double* inertia);
+
+// A canonical rank of every marker that does not depend on the row order: markers sorted by
+// their row of `s` (the std to every other marker, sorted ascending), lexicographically; markers
+// with equal rows keep their index order (nothing else tells them apart).
+std::vector<int> CanonicalOrder(const Eigen::MatrixXd& s);
+
+// k-means with farthest-first seeding: run r starts at the row of canonical rank r * n / runs
+// (`rank` from CanonicalOrder), each next centre is the row farthest from the centres chosen
+// (the lower rank on a tie), then Lloyd iterations; the lowest inertia wins, the earlier run on
+// a tie. Permuting the rows (and `rank` with them) permutes the result alike.
+std::vector<int> KMeansFarthestFirst(const Eigen::MatrixXd& points, const std::vector<int>& rank,
+                                     int k, int restarts, double* inertia);
 
 }  // namespace mocap::calibrator

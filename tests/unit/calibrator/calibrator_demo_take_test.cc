@@ -11,9 +11,11 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <numeric>
 #include <random>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "calibrator/c3d_input.h"
 #include "calibrator/skeleton_calibrator.h"
@@ -208,6 +210,108 @@ TEST_P(CalibratorDemoTakeTrackOrders, ActorOneOfTwoMatchesTheStudioActor) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Orders, CalibratorDemoTakeTrackOrders, ::testing::Range(1, 7));
+
+// CMU 85_12 labelled once, then calibrated from its tracks in several row orders: the
+// clustering (order-free seeding and refinement), the piece merges and the joints do not hang on
+// the order, so each order gives the same bones, each track on the same named bone, and the same
+// joint cost (to rounding).
+TEST(CalibratorTrackOrder, Cmu8512GivesTheSameSkeletonForEveryOrderOfTheTracks) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject85_gapfilled/85_12.c3d");
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  ASSERT_TRUE(clouds.ok()) << clouds.status().message();
+  const SkeletonCalibrationOptions options;
+  Result<LabelledSequence> labelled = LabelMarkers(clouds.value(), options.labelling, nullptr);
+  ASSERT_TRUE(labelled.ok()) << labelled.status().message();
+  // A track is named by its first sample (frame and position): no two tracks share one.
+  auto bone_of_track = [](const SkeletonCalibration& c) {
+    std::map<std::tuple<int, double, double, double>, std::string> out;
+    for (int t = 0; t < c.labelled.marker_count(); ++t) {
+      int f = 0;
+      while (f < c.labelled.frame_count && !c.labelled.present(t, f)) ++f;
+      if (f == c.labelled.frame_count) continue;
+      const Eigen::Vector3d& p = c.labelled.positions[t][f];
+      const int bone = c.bone_of_marker[t];
+      out[{f, p.x(), p.y(), p.z()}] = bone >= 0 ? c.skeleton.bone(bone).name : "";
+    }
+    return out;
+  };
+  std::map<std::tuple<int, double, double, double>, std::string> first_bones;
+  std::vector<std::string> first_tree;
+  double first_cost = 0;
+  for (uint64_t order : {0, 1, 2, 3, 4}) {
+    LabelledSequence tracks = labelled.value();
+    if (order > 0) {
+      std::mt19937_64 rng(order);
+      std::shuffle(tracks.positions.begin(), tracks.positions.end(), rng);
+    }
+    Result<SkeletonCalibration> c = CalibrateTrajectories(std::move(tracks), "85_12", options);
+    ASSERT_TRUE(c.ok()) << "order " << order << ": " << c.status().message();
+    std::cout << "order " << order << ": " << c->skeleton.bone_count() << " bones, "
+              << c->skeleton.marker_count() << " markers, joint cost "
+              << c->summary.joint_cost_m * 1000 << " mm\n";
+    std::vector<std::string> tree;
+    for (const auto& b : c->skeleton.bones())
+      tree.push_back(b.name + "<-" + (b.parent >= 0 ? c->skeleton.bone(b.parent).name : ""));
+    std::sort(tree.begin(), tree.end());
+    const auto bones = bone_of_track(c.value());
+    if (order == 0) {
+      first_tree = tree;
+      first_bones = bones;
+      first_cost = c->summary.joint_cost_m;
+      continue;
+    }
+    EXPECT_EQ(tree, first_tree) << "order " << order;
+    EXPECT_EQ(bones, first_bones) << "order " << order;
+    EXPECT_NEAR(c->summary.joint_cost_m, first_cost, 1e-6) << "order " << order;
+  }
+}
+
+// The clustering of a distance-std matrix whose bones are not clean (36 markers on 9 bones,
+// each pair's std drawn around its bone's level, a tenth of the markers loosely attached): every
+// row order gives the same partition of the markers.
+TEST(CalibratorTrackOrder, ClusteringIsTheSameForEveryRowOrder) {
+  constexpr int kMarkers = 36;
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<int> bone(kMarkers);
+  for (int m = 0; m < kMarkers; ++m) bone[m] = m % 9;
+  DistanceVariation v;
+  v.mean = Eigen::MatrixXd::Constant(kMarkers, kMarkers, 0.2);
+  v.stddev = Eigen::MatrixXd::Zero(kMarkers, kMarkers);
+  v.count = Eigen::MatrixXi::Constant(kMarkers, kMarkers, 1000);
+  for (int a = 0; a < kMarkers; ++a)
+    for (int b = a + 1; b < kMarkers; ++b) {
+      const bool loose = a % 10 == 3 || b % 10 == 3;
+      const double level = bone[a] == bone[b] ? (loose ? 0.008 : 0.002) : 0.005 + 0.03 * u(rng);
+      v.stddev(a, b) = v.stddev(b, a) = level * (0.7 + 0.6 * u(rng));
+    }
+  // Co-membership of the markers, in the original numbering.
+  auto together = [&](const std::vector<int>& perm) {
+    DistanceVariation p = v;
+    for (int a = 0; a < kMarkers; ++a)
+      for (int b = 0; b < kMarkers; ++b) {
+        p.mean(a, b) = v.mean(perm[a], perm[b]);
+        p.stddev(a, b) = v.stddev(perm[a], perm[b]);
+        p.count(a, b) = v.count(perm[a], perm[b]);
+      }
+    Result<MarkerClusters> c = ClusterMarkers(p, {}, nullptr);
+    EXPECT_TRUE(c.ok());
+    std::set<std::pair<int, int>> out;
+    if (!c.ok()) return out;
+    for (int a = 0; a < kMarkers; ++a)
+      for (int b = 0; b < kMarkers; ++b)
+        if (c->bone_of_marker[a] == c->bone_of_marker[b])
+          out.insert({std::min(perm[a], perm[b]), std::max(perm[a], perm[b])});
+    return out;
+  };
+  std::vector<int> perm(kMarkers);
+  std::iota(perm.begin(), perm.end(), 0);
+  const auto first = together(perm);
+  for (int order = 1; order <= 8; ++order) {
+    std::shuffle(perm.begin(), perm.end(), rng);
+    EXPECT_EQ(together(perm), first) << "order " << order;
+  }
+}
 
 // The piece rules on exact data: a rigid bone of four markers turning and moving; marker 3's
 // track is absent in frames 500-699, where a piece (sharing three frames with it, where the

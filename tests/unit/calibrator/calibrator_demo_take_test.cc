@@ -206,6 +206,8 @@ TEST_P(CalibratorDemoTakeTrackOrders, ActorOneOfTwoMatchesTheStudioActor) {
   ASSERT_TRUE(gym.ok()) << gym.status().message();
   Result<TakeCalibration> c = CalibrateDemoTake(gym.value(), 0, {}, GetParam());
   ASSERT_TRUE(c.ok()) << c.status().message();
+  std::cout << "track order " << GetParam() << ": joint cost "
+            << c->calibration.summary.joint_cost_m * 1000 << " mm\n";
   ExpectMatchesTruth(c.value());
 }
 

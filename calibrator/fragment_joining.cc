@@ -543,7 +543,8 @@ double TrackJoiner::BodyFrameDisplacement(const std::vector<int>& ma, const std:
     const Eigen::Matrix4d motion = Eigen::umeyama(from, to, false);
     double sum = 0;
     for (size_t i = 0; i < pa.size(); ++i)
-      sum += ((motion.topLeftCorner<3, 3>() * pa[i] + motion.topRightCorner<3, 1>()) - pb[i]).norm();
+      sum +=
+          ((motion.topLeftCorner<3, 3>() * pa[i] + motion.topRightCorner<3, 1>()) - pb[i]).norm();
     return sum / static_cast<double>(pa.size());
   }
   return std::numeric_limits<double>::infinity();

@@ -59,7 +59,8 @@ bool RotationSpreads(const BoneMotion& fa, const BoneMotion& fb, int min_frames,
   for (int pass = 0; pass < 3; ++pass) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (size_t i = 0; i < relative.size(); ++i) {
-      v[i] = model::RotationVectorFromQuaternion(Eigen::Quaterniond(relative[i] * mean.transpose()));
+      v[i] =
+          model::RotationVectorFromQuaternion(Eigen::Quaterniond(relative[i] * mean.transpose()));
       sum += v[i];
     }
     const Eigen::Vector3d step = sum / static_cast<double>(relative.size());

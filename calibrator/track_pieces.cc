@@ -51,7 +51,8 @@ Nearness NearPlace(const LabelledSequence& seq, int piece, int track,
       if (!seq.present(partners[i], f) || std::isnan(keeps[i])) continue;
       ++seen;
       worst = std::max(
-          worst, std::abs((seq.positions[piece][f] - seq.positions[partners[i]][f]).norm() - keeps[i]));
+          worst,
+          std::abs((seq.positions[piece][f] - seq.positions[partners[i]][f]).norm() - keeps[i]));
     }
     if (seen < 2) continue;
     out.closest_m = std::min(out.closest_m, worst);
@@ -190,9 +191,10 @@ TriangleFit FitTriangle(const DistanceVariation& v, double rigid_std, double rad
   for (const auto& side : sides) {
     const double sx = v.stddev(side[0], side[1]), su = v.stddev(side[2], side[3]);
     if (!(sx <= rigid_std) || !(su <= rigid_std)) return fit;
-    // Two standard deviations of the pair distances (the mean of a pose-dependent soft tissue
-    // shifts with the poses of each piece), at least 2 mm, at most the radius.
-    fit.tolerance_m = std::max(fit.tolerance_m, std::clamp(3 * std::hypot(sx, su), 0.002, radius_m));
+    // Three standard deviations of the two pairs' difference (the mean of a pose-dependent soft
+    // tissue shifts with the poses of each piece), at least 2 mm, at most the radius.
+    fit.tolerance_m =
+        std::max(fit.tolerance_m, std::clamp(3 * std::hypot(sx, su), 0.002, radius_m));
     worst = std::max(worst, std::abs(v.mean(side[0], side[1]) - v.mean(side[2], side[3])));
   }
   fit.difference_m = worst;

@@ -60,19 +60,19 @@ int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequen
 
 // A bone hidden whole for a moment (a foot in the other leg's shadow) comes back as new tracks for
 // all its markers at once, and no marker of the bone bridges the gap: the pieces before and after
-// are never seen together, the distance variations hold no evidence that they are one bone, and
-// the clustering makes two bones of one (two left feet on one shank, which no template takes).
-// Such pieces are told by the shape of the bone instead: tracks a and b are one marker when a
-// triangle of a and two of its rigid partners is congruent with one of b and two of its rigid
-// partners (mean distances within twice the pairs' own noise), every corresponding pair being two
-// tracks (almost) never seen together that follow each other in the same order, and no other
-// correspondence of the triangle fitting nearly as well; a track with two such matches that are
-// not pieces of one marker themselves is left alone. Pieces with a partner in view on both sides
-// are MergeTrackPiecesAcrossBones's. The other foot of a body has the same shape but is seen with the
-// first, so it never matches. Pairs with a std of at most `rigid_std_m` are rigid partners.
-// Merges run best-fitting first, joining groups only while all their tracks stay apart in time;
-// the merged tracks are removed from `sequence` (indices renumbered in track order). Returns the
-// tracks merged away.
+// are never seen together, the distance variations hold no evidence that they are one bone, and the
+// clustering makes two bones of one (two left feet on one shank, which no template takes). Such
+// pieces are told by the shape of the bone instead: tracks a and b are one marker when a triangle
+// of a and two of its rigid partners is congruent with one of b and two of its rigid partners (mean
+// distances within three standard deviations of their difference), every corresponding pair being
+// two tracks (almost) never seen together that follow each other in the same order, and no other
+// correspondence of the triangle fitting nearly as well; a track with two such matches that are not
+// pieces of one marker themselves is left alone. Pieces with a partner in view on both sides are
+// MergeTrackPiecesAcrossBones's. The other foot of a body has the same shape but is seen with the
+// first, so it never matches. Pairs with a std of at most `rigid_std_m` are rigid partners. Merges
+// run best-fitting first, joining groups only while all their tracks stay apart in time; the merged
+// tracks are removed from `sequence` (indices renumbered in track order). Returns the tracks merged
+// away.
 int MergePiecesByShape(const DistanceVariation& variation, double rigid_std_m,
                        const TrackPieceOptions& options, LabelledSequence* sequence);
 

@@ -171,18 +171,18 @@ TEST(CalibratorDemoTake, OneActorSkeletonHasOneModelMarkerPerWornMarker) {
 }
 
 // The two-actor take (the demo's `--actors 2`). Before: actor 1 had RWRA in three pieces on three
-// clusters (one on its left upper arm, from frames where both arms held still) and LTHI's samples of the hip exercise dropped by the labelling, so LTHI
-// clustered with the pelvis and the shank joined nowhere (44 model markers, a foot on the hips);
-// actor 2 lost the wrist exercise of both finger markers the same way (forearm and hand one
-// bone). With the short pieces kept and merged both skeletons match the studio's. Then actor 1
-// lost its left leg for 0.9 s (frames 1272-1383) just before the hip exercise: LTHI came back
-// as a 207-frame piece holding the only hip flexion of the take, which the labelling left
-// apart (its one rigid partner, LKNE, agreed, and 21 of 39 ranges to the rest of the body
-// disagreed, as they must in a pose taken once). LTHI's track without that piece clusters with
-// the pelvis or with the knee as the other tracks of the take happen to tip the clustering; on
-// the pelvis the piece passes nowhere near its place and was dropped, no LeftUpperLeg, and the
-// left leg below joined nowhere (refused, 2 of 14 bones). A range that the rigid partner left
-// too, on the same side, is now no contradiction: LTHI is one track.
+// clusters (one on its left upper arm, from frames where both arms held still) and LTHI's samples
+// of the hip exercise dropped by the labelling, so LTHI clustered with the pelvis and the shank
+// joined nowhere (44 model markers, a foot on the hips); actor 2 lost the wrist exercise of both
+// finger markers the same way (forearm and hand one bone). With the short pieces kept and merged
+// both skeletons match the studio's. Then actor 1 lost its left leg for 0.9 s (frames 1272-1383)
+// just before the hip exercise: LTHI came back as a 207-frame piece holding the only hip flexion of
+// the take, which the labelling left apart (its one rigid partner, LKNE, agreed, and 21 of 39
+// ranges to the rest of the body disagreed, as they must in a pose taken once). LTHI's track
+// without that piece clusters with the pelvis or with the knee as the other tracks of the take
+// happen to tip the clustering; on the pelvis the piece passes nowhere near its place and was
+// dropped, no LeftUpperLeg, and the left leg below joined nowhere (refused, 2 of 14 bones). A range
+// that the rigid partner left too, on the same side, is now no contradiction: LTHI is one track.
 class CalibratorDemoTakeTwoActors : public ::testing::TestWithParam<int> {};
 
 TEST_P(CalibratorDemoTakeTwoActors, SkeletonMatchesTheStudioActor) {
@@ -327,9 +327,10 @@ TEST(CalibratorTrackPieces, PieceMergesIntoItsMarkerAndAPasserByDoesNot) {
       {0.1, 0, 0}, {0, 0.12, 0}, {0, 0, 0.09}, {0.07, 0.07, 0.03}};
   auto pose = [](int f) {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.linear() = (Eigen::AngleAxisd(0.5 * std::sin(2 * M_PI * f / 400.0), Eigen::Vector3d::UnitZ()) *
-                  Eigen::AngleAxisd(0.3 * std::sin(2 * M_PI * f / 290.0), Eigen::Vector3d::UnitX()))
-                     .toRotationMatrix();
+    t.linear() =
+        (Eigen::AngleAxisd(0.5 * std::sin(2 * M_PI * f / 400.0), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(0.3 * std::sin(2 * M_PI * f / 290.0), Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
     t.translation() = Eigen::Vector3d(0.001 * f, 0, 1);
     return t;
   };
@@ -377,9 +378,10 @@ TEST(CalibratorTrackPieces, PieceMergesOnTheBoneItsTrackIsRigidWithNotOnlyItsClu
       {0.05, 0, -0.15}, {-0.04, 0.03, -0.25}, {0, 0.05, -0.38}, {0.06, 0.04, -0.3}};
   auto body = [](int f) {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.linear() = (Eigen::AngleAxisd(0.6 * std::sin(2 * M_PI * f / 410.0), Eigen::Vector3d::UnitZ()) *
-                  Eigen::AngleAxisd(0.25 * std::sin(2 * M_PI * f / 270.0), Eigen::Vector3d::UnitY()))
-                     .toRotationMatrix();
+    t.linear() =
+        (Eigen::AngleAxisd(0.6 * std::sin(2 * M_PI * f / 410.0), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(0.25 * std::sin(2 * M_PI * f / 270.0), Eigen::Vector3d::UnitY()))
+            .toRotationMatrix();
     t.translation() = Eigen::Vector3d(0.001 * f, 0.0005 * f, 1);
     return t;
   };

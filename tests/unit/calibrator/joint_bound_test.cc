@@ -362,7 +362,8 @@ MotionBound BoundMotion(const GymSequence& gym, double wobble_m, double noise_m,
   MotionBound out;
   std::vector<double> rigid_sq, sphere_sq;
   for (int b = 0; b < gym.truth.bone_count(); ++b)
-    if (gym.truth.bone(b).parent >= 0) out.studio.push_back(BoundJoint(gym, seen.positions, b, rest_fraction));
+    if (gym.truth.bone(b).parent >= 0)
+      out.studio.push_back(BoundJoint(gym, seen.positions, b, rest_fraction));
   out.ensemble = out.studio;
   for (auto& j : out.ensemble) j.rigid_m = j.sphere_m = j.corrected_m = j.sphere_child_m = 0;
   for (auto& j : out.ensemble)

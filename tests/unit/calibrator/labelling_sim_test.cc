@@ -330,45 +330,45 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
   return name;
 }
 
-// Met: one track per marker, purity above 0.999 (2026-12-15). no-left-arm seed 5: 35 tracks for
-// 35 markers, purity 0.99994 (0.99995 before a bone's new pose stopped counting against a join
-// by one partner: every other figure below unchanged by it); it had 37 tracks, 0.99721, while the handedness test took the sign
-// of a volume as meaningful however flat the tetrahedron (the headband's four markers lie nearly
-// in a plane, their sign flips with the noise, and right joins of the head were refused as
-// mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as RFRM's middle piece began
-// beside RFRM's own track (a ghost the tracker followed first) and so could never join it, and
-// blocked the later piece as a rival; a join by rigid partners may now drop up to 12 shared
-// frames.
+// Met: one track per marker, purity above 0.999 (2026-12-15). no-left-arm seed 5: 35 tracks for 35
+// markers, purity 0.99994 (0.99995 before a bone's new pose stopped counting against a join by one
+// partner: every other figure below unchanged by it); it had 37 tracks, 0.99721, while the
+// handedness test took the sign of a volume as meaningful however flat the tetrahedron (the
+// headband's four markers lie nearly in a plane, their sign flips with the noise, and right joins
+// of the head were refused as mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as
+// RFRM's middle piece began beside RFRM's own track (a ghost the tracker followed first) and so
+// could never join it, and blocked the later piece as a rival; a join by rigid partners may now
+// drop up to 12 shared frames.
 INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
                          ::testing::Values(Case{"no-left-arm", 5}, Case{"full41", 2}), CaseName);
 
-// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed
-// 4: 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56 for 51, 0.98469; the
-// demo's take (seed 7, 10 % occlusion, above): 43 for 41, 1.00000. Before the joins over shared
-// frames and the relaxed ranges for a rigid group that kept its place relative to its neighbour
-// across the gap: 45, 44, 31, 56 tracks and 0.99984, 0.99421, 0.99746, 0.98705 (demo 43,
-// 0.99993). Before the handedness test asked for a tetrahedron thicker than the join tolerance:
-// 45, 45, 37, 59 tracks and 0.99984, 0.99301, 0.99934, 0.98674. Before the cut of swapped
-// fragments and the stricter single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and
-// 0.99984, 0.99828, 0.99301, 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost
-// association, the speed gate, the 3-frame coasting and the rival-marker test: 49, 48, 50, 50,
-// 40, 60 tracks and 0.994, 0.979, 0.968, 0.982, 0.986, 0.961 (and before the group, handedness
-// and range evidence: 61, 52, 58, 50, 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976,
-// 0.956). What is left, measured: the wrist pair, equidistant from every partner, where a piece
-// of one is a rival for the other (seed 4, the demo's LWRB) and pieces carry the other's samples
-// at their ends; phases where most of the body is hidden at once (seed 1's head, whose four
-// markers vanish for 0.75 s while no rigid group near it is seen either, so nothing tells the
-// right mapping of the nearly symmetric band from the one turned half round); in the random set,
-// markers close together whose pieces carry each other's samples at their ends. Traced join by
-// join (2026-12-15): in the demo's take LWRB's first fragment (frames 0-93) was joined to a
-// piece of LWRA (470-568) by three rigid partners at 0.8 mm, the wrist pair being equidistant
-// from them all, and LWRA's own fragment before that piece (192-442) was no rival as it is not
-// seen with LWRB's (a rival must be seen with the other side); that mixed track then rivals
-// LWRB's main track for LWRB's last piece (1.6 mm against 1.0 mm, within the ambiguity ratio)
-// and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece (687-718) went onto
-// RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD (2034-2149) onto
-// RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges disagreeing.
-// Kept, disabled, as the open requirement of skeleton calibration; run with --gtest_also_run_disabled_tests.
+// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed 4:
+// 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56 for 51, 0.98469; the demo's take
+// (seed 7, 10 % occlusion, above): 43 for 41, 1.00000. Before the joins over shared frames and the
+// relaxed ranges for a rigid group that kept its place relative to its neighbour across the gap:
+// 45, 44, 31, 56 tracks and 0.99984, 0.99421, 0.99746, 0.98705 (demo 43, 0.99993). Before the
+// handedness test asked for a tetrahedron thicker than the join tolerance: 45, 45, 37, 59 tracks
+// and 0.99984, 0.99301, 0.99934, 0.98674. Before the cut of swapped fragments and the stricter
+// single-partner joins: 45, 44, 45, 37, 36, 59 (demo 44) tracks and 0.99984, 0.99828, 0.99301,
+// 0.99728, 0.99723, 0.98708 (demo 0.99859). Before the minimum-cost association, the speed gate,
+// the 3-frame coasting and the rival-marker test: 49, 48, 50, 50, 40, 60 tracks and 0.994, 0.979,
+// 0.968, 0.982, 0.986, 0.961 (and before the group, handedness and range evidence: 61, 52, 58, 50,
+// 43, 69 tracks and 0.971, 0.990, 0.968, 0.880, 0.976, 0.956). What is left, measured: the wrist
+// pair, equidistant from every partner, where a piece of one is a rival for the other (seed 4, the
+// demo's LWRB) and pieces carry the other's samples at their ends; phases where most of the body is
+// hidden at once (seed 1's head, whose four markers vanish for 0.75 s while no rigid group near it
+// is seen either, so nothing tells the right mapping of the nearly symmetric band from the one
+// turned half round); in the random set, markers close together whose pieces carry each other's
+// samples at their ends. Traced join by join (2026-12-15): in the demo's take LWRB's first fragment
+// (frames 0-93) was joined to a piece of LWRA (470-568) by three rigid partners at 0.8 mm, the
+// wrist pair being equidistant from them all, and LWRA's own fragment before that piece (192-442)
+// was no rival as it is not seen with LWRB's (a rival must be seen with the other side); that mixed
+// track then rivals LWRB's main track for LWRB's last piece (1.6 mm against 1.0 mm, within the
+// ambiguity ratio) and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece
+// (687-718) went onto RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD
+// (2034-2149) onto RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges
+// disagreeing. Kept, disabled, as the open requirement of skeleton calibration; run with
+// --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
                                            Case{"full41", 4}, Case{"upper", 3},

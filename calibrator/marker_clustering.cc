@@ -140,39 +140,21 @@ std::vector<int> CanonicalOrder(const Eigen::MatrixXd& s) {
   return rank;
 }
 
-std::vector<int> KMeansFarthestFirst(const Eigen::MatrixXd& points, const std::vector<int>& rank,
-                                     int k, int restarts, double* inertia) {
+std::vector<int> KMeansPlusPlusInOrder(const Eigen::MatrixXd& points, const std::vector<int>& rank,
+                                       int k, int restarts, uint64_t seed, double* inertia) {
   const int n = static_cast<int>(points.rows());
   std::vector<int> by_rank(n);
   for (int i = 0; i < n; ++i) by_rank[rank[i]] = i;
-  std::vector<int> best_labels(n, 0), labels(n);
-  double best = std::numeric_limits<double>::infinity();
-  std::vector<double> d2(n);
-  Eigen::MatrixXd centres(k, points.cols());
-  const int runs = std::clamp(restarts, 1, n);
-  for (int run = 0; run < runs; ++run) {
-    // Starts spread over the canonical order; each next centre the row farthest from those
-    // chosen, the first in the canonical order on a tie.
-    centres.row(0) = points.row(by_rank[static_cast<int64_t>(run) * n / runs]);
-    for (int i = 0; i < n; ++i) d2[i] = (points.row(i) - centres.row(0)).squaredNorm();
-    for (int c = 1; c < k; ++c) {
-      int pick = by_rank[0];
-      for (int r = 1; r < n; ++r)
-        if (d2[by_rank[r]] > d2[pick]) pick = by_rank[r];
-      centres.row(c) = points.row(pick);
-      for (int i = 0; i < n; ++i)
-        d2[i] = std::min(d2[i], (points.row(i) - centres.row(c)).squaredNorm());
-    }
-    const double cost = Lloyd(points, &centres, &labels);
-    // A tie (to rounding) keeps the earlier start: the result must not hang on the summation
-    // order of the rows.
-    if (cost < best * (1 - 1e-9) - 1e-12) {
-      best = cost;
-      best_labels = labels;
-    }
-  }
-  if (inertia) *inertia = best;
-  return best_labels;
+  // Rows and columns (one per marker) in canonical order: the D^2 sampling walks the rows in
+  // that order and every sum runs in it, so the same seed draws the same markers.
+  Eigen::MatrixXd ordered(n, points.cols());
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < points.cols(); ++c)
+      ordered(r, c) = points(by_rank[r], points.cols() == n ? by_rank[c] : c);
+  const std::vector<int> in_order = KMeansPlusPlus(ordered, k, restarts, seed, inertia);
+  std::vector<int> labels(n);
+  for (int r = 0; r < n; ++r) labels[by_rank[r]] = in_order[r];
+  return labels;
 }
 
 namespace {
@@ -349,7 +331,7 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
   for (int k = 1; k <= n; ++k) {
     std::vector<int> labels =
         options.order_invariant
-            ? KMeansFarthestFirst(embedding, rank, k, options.restarts, nullptr)
+            ? KMeansPlusPlusInOrder(embedding, rank, k, options.restarts, options.seed + k, nullptr)
             : KMeansPlusPlus(embedding, k, options.restarts, options.seed + k, nullptr);
     auto groups = Groups(labels);
     Refine(s, rank, &groups);

@@ -65,9 +65,9 @@ struct MarkerClusteringOptions {
   int restarts = 16;
   // Seed of the pseudo-random seeding (runs are reproducible).
   uint64_t seed = 20050620;
-  // Seed k-means farthest-first from starts spread over a canonical order of the markers (by
-  // their sorted rows of distance std) and refine in that order, instead of the pseudo-random
-  // D^2 sampling: the clustering then does not depend on the row order of the tracks.
+  // Run k-means++ and the refinement over the markers in a canonical order (by their sorted rows
+  // of distance std) rather than in track order: the clustering then does not depend on the
+  // order of the tracks.
   bool order_invariant = true;
 };
 
@@ -136,11 +136,10 @@ std::vector<int> KMeansPlusPlus(const Eigen::MatrixXd& points, int k, int restar
 // with equal rows keep their index order (nothing else tells them apart).
 std::vector<int> CanonicalOrder(const Eigen::MatrixXd& s);
 
-// k-means with farthest-first seeding: run r starts at the row of canonical rank r * n / runs
-// (`rank` from CanonicalOrder), each next centre is the row farthest from the centres chosen
-// (the lower rank on a tie), then Lloyd iterations; the lowest inertia wins, the earlier run on
-// a tie. Permuting the rows (and `rank` with them) permutes the result alike.
-std::vector<int> KMeansFarthestFirst(const Eigen::MatrixXd& points, const std::vector<int>& rank,
-                                     int k, int restarts, double* inertia);
+// KMeansPlusPlus of the rows (and, for a square matrix, the columns) taken in canonical order
+// (`rank` from CanonicalOrder): permuting the rows, and `rank` with them, permutes the result
+// alike.
+std::vector<int> KMeansPlusPlusInOrder(const Eigen::MatrixXd& points, const std::vector<int>& rank,
+                                       int k, int restarts, uint64_t seed, double* inertia);
 
 }  // namespace mocap::calibrator

@@ -601,12 +601,9 @@ double RotationSpread(const BoneMotion& fa, const BoneMotion& fb, double* second
 
 }  // namespace
 
-// The direction in which the data leave a joint centre free. Seen from the parent's frame, every
-// marker of the child stays at a constant distance from the centre; the Gauss-Newton matrix of
-// those distances' variances about `centre` has one small eigenvalue for a hinge (any point of
-// its axis keeps the distances) and none for a ball joint. Returns sqrt(smallest / middle
-// eigenvalue), `axis` the free direction in the parent's frame; -1 with too few frames. Uses
-// the child's markers only, never a frame built from this joint's own centre.
+// A hinge's Gauss-Newton matrix has one small eigenvalue (any point of its axis keeps the
+// distances), a ball joint's none. Uses the child's markers only, never a frame built from this
+// joint's own centre.
 double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
                      const std::vector<int>& child_markers, const Eigen::Vector3d& centre,
                      Eigen::Vector3d* axis) {

@@ -145,6 +145,17 @@ void ExpectLongBonesMatchTheAsf(const model::Skeleton& s, const std::vector<std:
   }
 }
 
+// Each marker whose file label is in `bone_of` is on the calibrated bone named there.
+void ExpectMarkersOnBones(const SkeletonCalibration& c, const std::vector<std::string>& labels,
+                          const std::map<std::string, std::string>& bone_of) {
+  for (size_t m = 0; m < labels.size(); ++m) {
+    const auto it = bone_of.find(labels[m]);
+    if (it == bone_of.end()) continue;
+    ASSERT_GE(c.bone_of_marker[m], 0) << it->first;
+    EXPECT_EQ(c.skeleton.bone(c.bone_of_marker[m]).name, it->second) << it->first;
+  }
+}
+
 const std::vector<std::string>& AllLongBones() {
   static const std::vector<std::string> bones = [] {
     std::vector<std::string> names;
@@ -241,12 +252,7 @@ TEST(CalibratorRealLabelled, Cmu8512FromFileLabels) {
       {"RHEE", "RightFoot"}, {"LUPA", "LeftUpperArm"}, {"RUPA", "RightUpperArm"},
       {"LWRA", "LeftLowerArm"}, {"RWRB", "RightLowerArm"}, {"LFIN", "LeftHand"},
       {"RFIN", "RightHand"}};
-  for (size_t m = 0; m < file->labels.size(); ++m) {
-    const auto it = bone_of.find(file->labels[m]);
-    if (it == bone_of.end()) continue;
-    ASSERT_GE(c->bone_of_marker[m], 0) << it->first;
-    EXPECT_EQ(c->skeleton.bone(c->bone_of_marker[m]).name, it->second) << it->first;
-  }
+  ASSERT_NO_FATAL_FAILURE(ExpectMarkersOnBones(c.value(), file->labels, bone_of));
 }
 
 // What 01_01 from the file's labels already gives: the jump barely bends the spine, and the
@@ -304,17 +310,9 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
       {"RANK", "RightLowerLeg"}, {"LTOE", "LeftFoot"}, {"RHEE", "RightFoot"},
       {"LUPA", "LeftUpperArm"}, {"LELB", "LeftUpperArm"}, {"RUPA", "RightUpperArm"},
       {"LWRA", "LeftLowerArm"}, {"RWRB", "RightLowerArm"}, {"RFRM", "RightLowerArm"}};
-  for (size_t m = 0; m < file->labels.size(); ++m) {
-    const auto it = bone_of.find(file->labels[m]);
-    if (it == bone_of.end()) continue;
-    ASSERT_GE(c->bone_of_marker[m], 0) << it->first;
-    EXPECT_EQ(c->skeleton.bone(c->bone_of_marker[m]).name, it->second) << it->first;
-  }
+  ASSERT_NO_FATAL_FAILURE(ExpectMarkersOnBones(c.value(), file->labels, bone_of));
   // The tibias are met (knee-ankle within 5 % of 01.asf); see the test below for the rest.
-  for (const char* bone : {"LeftLowerLeg", "RightLowerLeg"}) {
-    const double expected = Cmu01LongBones().at(bone) / 0.45 * 0.0254;
-    EXPECT_NEAR(BoneLength(c->skeleton, bone), expected, 0.05 * expected) << bone;
-  }
+  ExpectLongBonesMatchTheAsf(c->skeleton, {"LeftLowerLeg", "RightLowerLeg"});
 }
 
 // Not met: the long bones of 01_01 against 01.asf (2026-12-15, from the file's labels and from

@@ -29,6 +29,20 @@ constexpr double kRootDepthPenalty = 0.1;
 // bone: Hips standing for Spine and Chest too). More than skipping a bare bone, so that a trunk
 // with a bone of its own for the chest keeps it.
 constexpr double kCoverPenalty = 0.5;
+// The trunk's order (TrunkOrderTerm): along the line from the centroid of the pelvis's markers to
+// the head's, the arms' joints on the chest lie 0.56-0.71 of the way from the pelvis at rest
+// (studio bodies 0.63-0.71, CMU 85_12 0.56-0.59, measured 2026-12-15): the head's markers are
+// about 0.55 of the pelvis's distance beyond them. The ratio's squared log is weighed as a
+// length's, so a chain read backwards (the arms a third of the way up, a ratio near 1.8) costs
+// 2-6 per arm and one read the right way at most 0.4.
+constexpr double kHeadToPelvisBeyondArms = 0.55;
+constexpr double kTrunkOrderWeight = kLengthWeight;
+
+Eigen::Vector3d Centroid(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : points) c += p;
+  return points.empty() ? c : Eigen::Vector3d(c / points.size());
+}
 
 struct Template {
   int n = 0;
@@ -99,7 +113,7 @@ class Matcher {
       if (kids.size() > branches.size()) continue;
       const double cover = kCoverPenalty * static_cast<double>(chain.size() - 1);
       std::vector<int> assign;
-      const double s = AssignChildren(u, t, via, kids, branches, &assign) - cover;
+      const double s = AssignChildren(u, from, t, via, kids, branches, &assign) - cover;
       if (s > entry.score + 1e-12) {
         entry.score = s;
         entry.kids = kids;
@@ -153,7 +167,8 @@ class Matcher {
 
   // Best injective placement of the children of u (mapped to t) in `branches`; `assign`
   // receives the template bone of each child.
-  double AssignChildren(int u, int t, int via, const std::vector<std::pair<int, int>>& kids,
+  double AssignChildren(int u, int from, int t, int via,
+                        const std::vector<std::pair<int, int>>& kids,
                         const std::vector<std::pair<int, int>>& branches,
                         std::vector<int>* assign) {
     // value[c][b]: best score of child c placed in branch b, and where.
@@ -179,12 +194,15 @@ class Matcher {
     std::vector<int> perm(branches.size());
     for (size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<int>(i);
     double best = kImpossible;
+    std::vector<int> placed(kids.size());
     do {
       double s = 1.0;
       for (size_t c = 0; c < kids.size() && s > kImpossible / 2; ++c) {
         const double v = value[c][perm[c]];
         s = v <= kImpossible / 2 ? kImpossible : s + v;
+        placed[c] = where[c][perm[c]];
       }
+      if (s > kImpossible / 2) s += TrunkOrderTerm(from, kids, placed);
       if (s > best + 1e-12) {
         best = s;
         assign->assign(kids.size(), -1);
@@ -192,6 +210,42 @@ class Matcher {
       }
     } while (std::next_permutation(perm.begin(), perm.end()));
     return best;
+  }
+
+  // The order of the trunk, pelvis end to head end: the arms hang from the chest at about two
+  // thirds of the way from the pelvis to the head (the neck is short, the lumbar spine long),
+  // whatever the world's up axis. A chest entered from the bone below it (`from`) with children
+  // placed as the head (Neck or Head) and the arms (in a Shoulder branch): the arms' joints on
+  // the chest, projected on the line from the centroid of `from`'s markers to the head's, against
+  // that proportion, as the length term does. It tells the two ends of a trunk chain apart that
+  // the structure leaves open (an upper body: pelvis - chest - head, both ends leaves).
+  double TrunkOrderTerm(int from, const std::vector<std::pair<int, int>>& kids,
+                        const std::vector<int>& placed) const {
+    if (from < 0 || g_.markers_at_rest[from].empty()) return 0;
+    int head = -1;
+    for (size_t c = 0; c < kids.size(); ++c) {
+      const std::string_view name = model::kHumanoidTemplate[placed[c]].name;
+      if ((name == "Neck" || name == "Head") && !g_.markers_at_rest[kids[c].first].empty())
+        head = kids[c].first;
+    }
+    if (head < 0) return 0;
+    const Eigen::Vector3d below = Centroid(g_.markers_at_rest[from]);
+    const Eigen::Vector3d axis = Centroid(g_.markers_at_rest[head]) - below;
+    if (axis.squaredNorm() < 1e-6) return 0;
+    double term = 0;
+    for (size_t c = 0; c < kids.size(); ++c) {
+      if (!IsArm(placed[c])) continue;
+      const double f = (g_.joint_at_rest[kids[c].second] - below).dot(axis) / axis.squaredNorm();
+      const double clamped = std::clamp(f, 0.05, 0.95);
+      const double r = std::log((1 - clamped) / clamped / kHeadToPelvisBeyondArms);
+      term -= kTrunkOrderWeight * r * r;
+    }
+    return term;
+  }
+  static bool IsArm(int t) {
+    const std::string_view name = model::kHumanoidTemplate[t].name;
+    return name.ends_with("Shoulder") || name.ends_with("UpperArm") ||
+           name.ends_with("LowerArm") || name.ends_with("Hand");
   }
 
   // Template bones strictly between t and its descendant tt, skipped. Marker sets leave the
@@ -224,12 +278,6 @@ class Matcher {
   Template tpl_;
   std::map<std::tuple<int, int, int>, Entry> memo_;
 };
-
-Eigen::Vector3d Centroid(const std::vector<Eigen::Vector3d>& points) {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& p : points) c += p;
-  return points.empty() ? c : Eigen::Vector3d(c / points.size());
-}
 
 
 void SwapMirroredLimbs(const Eigen::Vector3d& left, const TreeGeometry& g,

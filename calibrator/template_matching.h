@@ -9,10 +9,13 @@
 // the thighs, the head and the upper arms then all hang from it (at a cost, so that a trunk in
 // pieces keeps its pieces). Among the structural matches a soft length term (joint-to-joint distance
 // against the template's proportions times the actor's size, taken from the T-pose extent)
-// separates arms from legs and neck from spine. Left and right are symmetric in the template; they
-// are told apart by handedness from the rest pose: up points from the Hips to the head end of the
-// spine, forward along the feet (ankle to toe), and left = up x forward. Nothing is assumed about
-// the world's up axis or the actor's facing.
+// separates arms from legs and neck from spine, and a trunk-order term tells the pelvis end of the
+// trunk from the head end where the structure leaves both open (an upper body: pelvis - chest -
+// head, both ends leaves): the arms hang from the chest about two thirds of the way from the
+// pelvis's markers to the head's, in any pose and world. Left and right are symmetric in the
+// template; they are told apart by handedness from the rest pose: up points from the Hips to the
+// head end of the spine, forward along the feet (ankle to toe), and left = up x forward. Nothing is
+// assumed about the world's up axis or the actor's facing.
 //
 // A structure without a branching bone, or one that does not fit the template, keeps generic
 // names (`bone_<n>`) with the most central bone as the root.

@@ -593,16 +593,16 @@ INSTANTIATE_TEST_SUITE_P(
     Gym, CalibratorStudio, ::testing::ValuesIn(testing::kGymStudioCases),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met (2026-12-15, from the truth's trajectories): the tree and the arms are right (shoulder,
-// elbow, wrist joints 2.6-5.4 mm per frame), but the head's four markers (LFHD..RBHD) are named
-// Hips and the pelvis's four (LFWT..RBWT) Head: 8 markers on the wrong bone, the Chest and Head
-// joints 297 and 296 mm off (the swap's lumbar-to-neck distance) and the upper arms 11 % long.
-// Without legs the trunk is a chain pelvis - chest - head whose two ends are both leaves, so the
-// structure allows either end as the Hips and only the template's length term chooses; nothing
-// in it tells a pelvis from a head. From the clouds the structure does not fit the template at all
-// (29 markers on no named bone).
+// An upper body (no legs): the trunk is a chain pelvis - chest - head whose two ends are both
+// leaves, so the structure allows either end as the Hips; the template's trunk-order term (the
+// arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From
+// the truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone,
+// joints 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints
+// and lengths stays disabled for every body). Not met from the clouds: the pelvis and the chest
+// come as one bone of 11 markers named Hips with a 3-marker LeftUpperLeg on it (29 markers on a
+// wrong bone, Head length -80 %).
 INSTANTIATE_TEST_SUITE_P(
-    DISABLED_UpperBody, CalibratorStudio,
+    UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 

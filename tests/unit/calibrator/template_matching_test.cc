@@ -127,6 +127,44 @@ TEST(CalibratorTemplate, UpperBodyIsRootedAtTheChest) {
   }
 }
 
+// An upper body with its pelvis (no legs): the trunk is a chain pelvis - chest - head whose two
+// ends are both leaves, so the structure leaves either end to be the Hips. The lumbar joint is
+// nearer the shoulders than the head's joint is (as a calibrated lumbar joint between a spine
+// and a chest that both bend lands), so the lengths alone name the head Hips; the arms hanging
+// from the chest two thirds of the way from the pelvis's markers to the head's tell the ends
+// apart, in any world.
+TEST(CalibratorTemplate, UpperBodyWithPelvisIsRootedAtThePelvis) {
+  Actor a;
+  const int hips = a.Add("Hips", -1, V::Zero(),
+                         {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                          V(-0.08, -0.08, 1.02)});
+  const int chest = a.Add("Chest", hips, V(0, 0, 1.3),
+                          {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
+  for (const double side : {-1.0, 1.0}) {
+    const std::string s = side < 0 ? "Left" : "Right";
+    const double sx = 0.2 * side;
+    const int upper = a.Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+    const int lower = a.Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
+                            {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
+    a.Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
+  }
+  const int head = a.Add("Head", chest, V(0, 0, 1.62),
+                         {V(0.07, 0.08, 1.7), V(-0.07, 0.08, 1.7), V(0.07, -0.09, 1.72),
+                          V(-0.07, -0.09, 1.72)});
+  for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+    TreeGeometry g = a.Geometry(world);
+    g.size_m = 1.8;  // fingertip to fingertip
+    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+    ASSERT_TRUE(m.matched);
+    std::string names;
+    for (const auto& n : m.names) names += n + " ";
+    EXPECT_EQ(m.names[hips], "Hips") << names;
+    EXPECT_EQ(m.names[chest], "Chest") << names;
+    EXPECT_EQ(m.names[head], "Head") << names;
+    EXPECT_EQ(m.root, hips) << names;
+  }
+}
+
 // A star of limbs is no humanoid when a sixth limb hangs from the trunk: more children than the
 // trunk's chain has branches.
 TEST(CalibratorTemplate, SixLimbsOnOneTrunkAreNotAHumanoid) {

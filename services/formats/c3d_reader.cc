@@ -238,7 +238,11 @@ inline C3dPoint DecodePoint(const uint8_t* p, const C3dCodec& codec, C3dStorage 
   const uint8_t residual_byte = static_cast<uint8_t>(residual_word & 0xff);
   point.camera_mask = static_cast<uint8_t>((residual_word >> 8) & 0xff);
   point.residual = static_cast<float>(residual_byte * scale);
-  point.valid = !(point.x == 0 && point.y == 0 && point.z == 0 && residual_byte == 0);
+  // A sample exactly at the origin is a writer's mark of a missing point whatever its residual
+  // word: some (Plug-in Gait files rewritten by BTK) store every unrecorded marker and virtual
+  // point as (0, 0, 0) with a nonzero residual. No marker of a real capture sits on the
+  // origin to the last bit of all three coordinates.
+  point.valid = !(point.x == 0 && point.y == 0 && point.z == 0);
   return point;
 }
 

@@ -35,7 +35,9 @@ const RealC3d kRealFiles[] = {
     {"plugin_gait/pycgm_Test/Movement_trial.c3d", 239, 323, 120, 695, 69, "LBHD", -1, false},
     {"plugin_gait/pycgm_ROM_static_only/Sample_Static.c3d", 141, 275, 100, 1, 10, "LFHD", -1, false},
     {"plugin_gait/btk_functional/FunctionalStatic.c3d", 116, 655, 120, 16, 36, "LFHD", -1, false},
-    {"plugin_gait/btk_functional/FunctionalLHip.c3d", 74, 1577, 120, 165, 36, "LFHD", 0.0, false},
+    // PROVENANCE says 0 % missing, counting the residual words only; its unrecorded points are
+    // stored at the origin (FormatsC3dFunctional below).
+    {"plugin_gait/btk_functional/FunctionalLHip.c3d", 74, 1577, 120, 165, 36, "LFHD", -1, false},
     {"plugin_gait/btk_functional/FunctionalWalk.c3d", 146, 438, 120, 480, 36, "LFHD", -1, false},
     {"plugin_gait/btk_PiG_BELT_C/PiG_Calibration-FlatFoot-Full.c3d", 137, 94, 100, 30, 38, "LFHD", -1, true},
     {"plugin_gait/btk_PiG_BELT_C/PiG_Motion-FlatFoot-Full.c3d", 193, 315, 100, 148, 38, "RFHD", -1, false},
@@ -283,6 +285,32 @@ TEST(FormatsC3dCmu, GapFilledSubject85IsComplete) {
   ASSERT_GE(head, 0);
   EXPECT_GT(file->PositionMetres(0, head).z(), 1.4);
   EXPECT_LT(file->PositionMetres(0, head).z(), 2.1);
+}
+
+// The functional hip trial records the pelvis and legs only: the upper body, SACR, the medial
+// knee and ankle markers and the computed hip centres are stored as (0, 0, 0) with a residual
+// byte set in every frame, and read as missing.
+TEST(FormatsC3dFunctional, PointsStoredAtTheOriginAreMissing) {
+  MOCAP_REQUIRE_REAL_DATA(path, "plugin_gait/btk_functional/FunctionalLHip.c3d");
+  auto file = ReadC3d(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  const auto frames_valid = [&](const char* label) {
+    const int i = file->FindLabel(label);
+    EXPECT_GE(i, 0) << label;
+    int valid = 0;
+    for (int f = 0; i >= 0 && f < file->frame_count; ++f) valid += file->IsValid(f, i);
+    return valid;
+  };
+  for (const char* label : {"LFHD", "C7", "SACR", "LKNEin", "LeftHipCenter", "LFEP"})
+    EXPECT_EQ(frames_valid(label), 0) << label;
+  for (const char* label : {"LASI", "RPSI", "LKNE", "LT03"})
+    EXPECT_EQ(frames_valid(label), file->frame_count) << label;
+  for (int f = 0; f < file->frame_count; f += 50)
+    for (int i = 0; i < file->point_count; ++i) {
+      if (file->IsValid(f, i)) {
+        ASSERT_GT(file->PositionMetres(f, i).norm(), 0.01) << file->labels[i];
+      }
+    }
 }
 
 TEST(FormatsC3dAnalog, ProvenanceAnalogRates) {

@@ -9,6 +9,7 @@
 // runs as a user would run it.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -917,6 +918,130 @@ TEST(CalibratorRealPlugInGait, DISABLED_MovementTrialJointCentresMatchPlugInGait
               << MeanDistance(ours[upper]->world, ours[lower]->world) * 1000 << " mm, Plug-in Gait's "
               << MeanDistance(movement.reference.at(upper), movement.reference.at(lower)) * 1000
               << " mm, Test.vsk " << vsk * 1000 << " mm\n";
+  }
+}
+
+// The functional trial's left hip solved alone (joint_estimation.h: SolveJoint on the samples,
+// then every frame), in the pelvis's frame of its four markers, from `thigh` (labels) and over the
+// frames `keep` allows: how much the centre owes to the thigh's markers and to the motion.
+Eigen::Vector3d HipSolvedAlone(const LabelledFile& file, const std::vector<std::string>& thigh,
+                               const std::vector<char>& keep, double* cost_m) {
+  LabelledSequence sequence = file.sequence;
+  for (int f = 0; f < sequence.frame_count; ++f)
+    if (!keep[f])
+      for (auto& trajectory : sequence.positions) trajectory[f] = MissingPoint();
+  auto indices = [&](const std::vector<std::string>& labels) {
+    std::vector<int> out;
+    for (const auto& label : labels)
+      for (size_t m = 0; m < file.labels.size(); ++m)
+        if (file.labels[m] == label) out.push_back(static_cast<int>(m));
+    return out;
+  };
+  const BoneMotion pelvis = EstimateBoneMotion(sequence, indices({"LASI", "RASI", "LPSI", "RPSI"}));
+  const BoneMotion femur = EstimateBoneMotion(sequence, indices(thigh));
+  const JointEstimationOptions options;
+  const JointEstimate initial =
+      SolveJoint(sequence, pelvis, femur, SampleFrames(sequence, options.sample_frames, options.seed),
+                 options);
+  const JointEstimate all = SolveJointAllFrames(sequence, pelvis, femur, options, initial);
+  *cost_m = all.cost_m;
+  return MeanInPelvisFrame(file, all.world);
+}
+
+// The frames in which the thigh turned, relative to the pelvis, about one axis only: the rotation
+// from the median pose projected off the main axis of the rotation vectors is below `off_axis_rad`
+// (the forward jumps of CMU 01_01 swing the hips so, spreads 20 / 4 / 2 degrees).
+std::vector<char> OneAxisFrames(const LabelledFile& file, const std::vector<std::string>& thigh,
+                                double off_axis_rad, Eigen::Vector3d* spreads) {
+  auto motion = [&](const std::vector<std::string>& labels) {
+    std::vector<int> idx;
+    for (const auto& label : labels)
+      for (size_t m = 0; m < file.labels.size(); ++m)
+        if (file.labels[m] == label) idx.push_back(static_cast<int>(m));
+    return EstimateBoneMotion(file.sequence, idx);
+  };
+  const BoneMotion pelvis = motion({"LASI", "RASI", "LPSI", "RPSI"});
+  const BoneMotion femur = motion(thigh);
+  std::vector<Eigen::Matrix3d> relative(file.sequence.frame_count, Eigen::Matrix3d::Zero());
+  std::vector<int> frames;
+  for (int f = 0; f < file.sequence.frame_count; ++f)
+    if (pelvis.valid[f] && femur.valid[f]) {
+      relative[f] = pelvis.world_from_local[f].linear().transpose() * femur.world_from_local[f].linear();
+      frames.push_back(f);
+    }
+  std::vector<char> keep(file.sequence.frame_count, 0);
+  if (frames.empty()) return keep;
+  const Eigen::Matrix3d reference = relative[frames[frames.size() / 2]];
+  std::vector<Eigen::Vector3d> vectors;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int f : frames) {
+    const Eigen::AngleAxisd aa(reference.transpose() * relative[f]);
+    vectors.push_back(aa.angle() * aa.axis());
+    mean += vectors.back() / frames.size();
+  }
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const auto& v : vectors) covariance += (v - mean) * (v - mean).transpose() / frames.size();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  const Eigen::Vector3d axis = eigen.eigenvectors().col(2);
+  std::vector<Eigen::Vector3d> kept;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const Eigen::Vector3d d = vectors[i] - mean;
+    if ((d - d.dot(axis) * axis).norm() < off_axis_rad) {
+      keep[frames[i]] = 1;
+      kept.push_back(d);
+    }
+  }
+  Eigen::Matrix3d kc = Eigen::Matrix3d::Zero();
+  for (const auto& d : kept) kc += d * d.transpose() / std::max<size_t>(1, kept.size());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ke(kc);
+  *spreads = ke.eigenvalues().reverse().cwiseMax(0).cwiseSqrt();
+  return keep;
+}
+
+// What CMU 01_01 changes, tried on the functional trial: its thighs have two markers (LTHI and
+// the knee's) where this one has six, and its forward jumps swing the hips about one axis only
+// (spreads 20 / 4 / 2 degrees). Neither raises the hip. Measured (2026-12-15), the left hip in
+// the pelvis's frame (forward, left, up, mm) solved alone in the frame of the four pelvis markers:
+// every frame, six thigh markers -65.4, 98.5, -83.7 (the calibration's own figure); two markers
+// -68.7, 106.6, -90.0. The 328 frames turned within 5 degrees of the main axis (spreads 18.6 /
+// 2.9 / 1.4 degrees, like 01_01's hips): six markers -61.6, 91.7, -84.6; two -69.5, 103.6,
+// -87.1. Within 3 degrees (166 frames, 21.3 / 1.6 / 1.1): six -61.9, 93.0, -83.8; two -68.7,
+// 120.7, -92.9 (22 mm lateral: a centre the data leave free along the axis). The height moves by
+// +1 to -9 mm and the six-marker centre by at most 7.9 mm: 01_01's hips, 35 and 19 mm higher than
+// 01.asf's and 31 and 26 mm in the waist markers' frame, owe that to neither.
+TEST(CalibratorRealPlugInGait, FunctionalLHipNeitherTwoThighMarkersNorOneAxisRaiseTheHip) {
+  MOCAP_REQUIRE_REAL_DATA(path, "plugin_gait/btk_functional/FunctionalLHip.c3d");
+  const MarkersAndReference trial = ReadPlugInGait(path);
+  const LabelledFile& file = trial.markers;
+  const std::vector<std::string> cluster = {"LTHI", "LF01", "LF02", "LF03", "LF04", "LF05"};
+  const std::vector<std::string> pair = {"LTHI", "LKNE"};
+  const std::vector<char> every(file.sequence.frame_count, 1);
+  double cost = 0;
+  const Eigen::Vector3d full = HipSolvedAlone(file, cluster, every, &cost);
+  for (double off_deg : {1e3, 5.0, 3.0}) {
+    Eigen::Vector3d spreads = Eigen::Vector3d::Zero();
+    const std::vector<char> keep =
+        off_deg > 100 ? every : OneAxisFrames(file, cluster, off_deg * M_PI / 180, &spreads);
+    const int kept = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
+    std::cout << "frames " << kept;
+    if (off_deg < 100)
+      std::cout << " (off the main axis < " << off_deg << " deg; spreads "
+                << (spreads * 180 / M_PI).transpose() << " deg)";
+    std::cout << "\n";
+    if (off_deg < 100) {
+      EXPECT_GE(kept, 120);
+      EXPECT_LT(spreads.y(), 0.3 * spreads.x()) << "not a one-axis motion";
+    }
+    for (const auto* thigh : {&cluster, &pair}) {
+      const Eigen::Vector3d hip = HipSolvedAlone(file, *thigh, keep, &cost);
+      std::cout << "  thigh of " << thigh->size() << " markers: hip " << (hip * 1000).transpose()
+                << " mm (forward, left, up), " << (hip - full).norm() * 1000
+                << " mm from every frame's, cost " << cost * 1000 << " mm\n";
+      EXPECT_LT(hip.z() - full.z(), 0.005) << thigh->size() << " markers, " << off_deg;
+      if (thigh == &cluster) {
+        EXPECT_LT((hip - full).norm(), 0.010) << off_deg;
+      }
+    }
   }
 }
 

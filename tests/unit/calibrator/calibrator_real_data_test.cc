@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <array>
 #include <map>
 #include <optional>
 #include <random>
@@ -631,13 +632,20 @@ struct CentreAgreement {
   Eigen::Vector3d spread_m = Eigen::Vector3d::Zero();
 };
 
+// The pelvis's four markers: front left and right, back left and right (Plug-in Gait's ASIS and
+// PSIS; CMU's waist markers LFWT, RFWT, LBWT, RBWT stand in for them).
+using PelvisMarkers = std::array<const char*, 4>;
+constexpr PelvisMarkers kPlugInGaitPelvis = {"LASI", "RASI", "LPSI", "RPSI"};
+constexpr PelvisMarkers kCmuWaist = {"LFWT", "RFWT", "LBWT", "RBWT"};
+
 CentreAgreement AgreementInPelvisFrame(const LabelledFile& file,
                                        const std::vector<Eigen::Vector3d>& ours,
-                                       const std::vector<Eigen::Vector3d>& reference) {
-  const auto* lasi = Trajectory(file, "LASI");
-  const auto* rasi = Trajectory(file, "RASI");
-  const auto* lpsi = Trajectory(file, "LPSI");
-  const auto* rpsi = Trajectory(file, "RPSI");
+                                       const std::vector<Eigen::Vector3d>& reference,
+                                       const PelvisMarkers& pelvis = kPlugInGaitPelvis) {
+  const auto* lasi = Trajectory(file, pelvis[0]);
+  const auto* rasi = Trajectory(file, pelvis[1]);
+  const auto* lpsi = Trajectory(file, pelvis[2]);
+  const auto* rpsi = Trajectory(file, pelvis[3]);
   CentreAgreement a;
   if (!lasi || !rasi || !lpsi || !rpsi) return a;
   std::vector<Eigen::Vector3d> local;
@@ -696,17 +704,18 @@ std::set<std::string> PlugInGaitComputedPoints(const std::filesystem::path& path
 // A point's mean place in the pelvis's anatomical frame (AgreementInPelvisFrame's) and its spread
 // there; `frames` receives how many frames showed it.
 Eigen::Vector3d MeanInPelvisFrame(const LabelledFile& file, const std::vector<Eigen::Vector3d>& point,
-                                  Eigen::Vector3d* spread = nullptr, int* frames = nullptr) {
+                                  Eigen::Vector3d* spread = nullptr, int* frames = nullptr,
+                                  const PelvisMarkers& pelvis = kPlugInGaitPelvis) {
   const std::vector<Eigen::Vector3d> origin(point.size(), Eigen::Vector3d::Zero());
   // The agreement with a point fixed at the world's origin is the point itself, but in the
   // pelvis's axes about the world's origin: shift by the pelvis's origin per frame instead.
   std::vector<Eigen::Vector3d> pelvis_origin(point.size(), MissingPoint());
-  const auto* lasi = Trajectory(file, "LASI");
-  const auto* rasi = Trajectory(file, "RASI");
+  const auto* lasi = Trajectory(file, pelvis[0]);
+  const auto* rasi = Trajectory(file, pelvis[1]);
   for (size_t f = 0; f < point.size() && lasi && rasi; ++f)
     if (IsPresent((*lasi)[f]) && IsPresent((*rasi)[f]))
       pelvis_origin[f] = ((*lasi)[f] + (*rasi)[f]) / 2;
-  const CentreAgreement a = AgreementInPelvisFrame(file, point, pelvis_origin);
+  const CentreAgreement a = AgreementInPelvisFrame(file, point, pelvis_origin, pelvis);
   if (spread) *spread = a.spread_m;
   if (frames) *frames = a.frames;
   return a.bias_m;
@@ -1042,6 +1051,54 @@ TEST(CalibratorRealPlugInGait, FunctionalLHipNeitherTwoThighMarkersNorOneAxisRai
         EXPECT_LT((hip - full).norm(), 0.010) << off_deg;
       }
     }
+  }
+}
+
+// Mean distance between two markers (by label), metres.
+double MeanMarkerDistance(const LabelledFile& file, const char* a, const char* b) {
+  const auto* pa = Trajectory(file, a);
+  const auto* pb = Trajectory(file, b);
+  return pa && pb ? MeanDistance(*pa, *pb) : 0;
+}
+
+// 01_01's hips in its waist markers' frame against the functional trial's, both in units of the
+// distance between the two front pelvis markers (a subject's size; CMU's front waist markers sit
+// near the ASIS). Not met, and not a verdict: measured (2026-12-15, from shuffled clouds), the
+// front waist markers 238 mm apart (the functional trial's ASIS 257), 01_01's hips in the waist
+// frame (forward, lateral, up) -93, 77, -92 and -88, 112, -100 mm; minus the functional trial's
+// scaled to 01_01's size -33, -14, -15 and -27, +21, -23 mm. Relative to its waist markers 01_01's
+// hips are lower and further back than the functional trial's are relative to its ASIS, not
+// higher; CMU's waist markers are not placed on the ASIS and PSIS, so this bounds nothing better
+// than a few centimetres. The left-right asymmetry (77 against 112 mm from the waist's midline)
+// is 01_01's own.
+TEST(CalibratorRealPlugInGait, DISABLED_Cmu0101HipsWhereTheFunctionalTrialsAre) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  MOCAP_REQUIRE_REAL_DATA(functional_path, "plugin_gait/btk_functional/FunctionalLHip.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  const SkeletonCalibration* c = Cmu0101FromClouds(path);
+  ASSERT_NE(c, nullptr);
+  const std::vector<std::string> labels = LabelsOfTracks(*c, file.value());
+  const double width = MeanMarkerDistance(file.value(), "LFWT", "RFWT");
+  const FunctionalHipCalibration* f = FunctionalLHip(functional_path);
+  ASSERT_NE(f, nullptr);
+  Eigen::Vector3d spread;
+  const Eigen::Vector3d functional =
+      OurLeftHipInThePelvis(*f, &spread) / MeanMarkerDistance(f->trial.markers, "LASI", "RASI");
+  std::cout << "front pelvis markers " << width * 1000 << " mm apart (functional trial "
+            << MeanMarkerDistance(f->trial.markers, "LASI", "RASI") * 1000 << ")\n";
+  std::cout << "functional trial's left hip / width: " << functional.transpose() << "\n";
+  for (const auto& [thigh, sign] : {std::pair{"LTHI", 1.0}, std::pair{"RTHI", -1.0}}) {
+    const JointTrajectory* hip = JointBetween(*c, labels, "LFWT", thigh);
+    ASSERT_NE(hip, nullptr) << thigh;
+    const Eigen::Vector3d mine =
+        MeanInPelvisFrame(file.value(), hip->world, &spread, nullptr, kCmuWaist);
+    const Eigen::Vector3d scaled(mine.x() / width, sign * mine.y() / width, mine.z() / width);
+    std::cout << thigh << " hip in the waist frame " << (mine * 1000).transpose() << " mm (spread "
+              << (spread * 1000).transpose() << "), / width " << scaled.transpose()
+              << ", minus the functional trial's " << ((scaled - functional) * width * 1000).transpose()
+              << " mm at 01_01's size\n";
+    EXPECT_LT((scaled - functional).norm() * width, 0.015) << thigh;
   }
 }
 

@@ -770,8 +770,8 @@ double MeanDistance(const std::vector<Eigen::Vector3d>& a, const std::vector<Eig
 // The functional left-hip trial (BTKData: 1577 frames at 120 Hz, the left leg swung through its
 // range of motion, the rest of the body still; Plug-in Gait markers plus five-marker thigh and
 // shank clusters), calibrated from its markers' points shuffled in every frame (seed 7), once per
-// run. Lower body only: the upper body's points and SACR hold no samples (the file stores them at
-// the origin), and the still trunk joins nothing, so the bones it leaves out are allowed.
+// run, with the default options. Lower body only: the upper body's points, SACR and the medial
+// knee and ankle markers hold no samples (the file stores them at the world's origin).
 struct FunctionalHipCalibration {
   MarkersAndReference trial;
   SkeletonCalibration calibration;
@@ -785,10 +785,8 @@ const FunctionalHipCalibration* FunctionalLHip(const std::filesystem::path& path
     tried = true;
     FunctionalHipCalibration out;
     out.trial = ReadPlugInGait(path);
-    SkeletonCalibrationOptions options;
-    options.allow_unattached_bones = true;
-    Result<SkeletonCalibration> c = CalibrateSkeleton(
-        ShuffledCloudsOf(out.trial.markers, "FunctionalLHip.c3d", 7), options);
+    Result<SkeletonCalibration> c =
+        CalibrateSkeleton(ShuffledCloudsOf(out.trial.markers, "FunctionalLHip.c3d", 7), {});
     if (!c.ok()) {
       ADD_FAILURE() << c.status().message();
       return nullptr;
@@ -830,6 +828,8 @@ TEST(CalibratorRealPlugInGait, FunctionalLHipFitsTheHipOfTheFunctionalMethods) {
   MOCAP_REQUIRE_REAL_DATA(walk_path, "plugin_gait/btk_functional/FunctionalWalk.c3d");
   const FunctionalHipCalibration* f = FunctionalLHip(path);
   ASSERT_NE(f, nullptr);
+  EXPECT_TRUE(f->calibration.summary.unused_markers.empty());
+  EXPECT_EQ(f->calibration.skeleton.marker_count(), 36);
   // The four pelvis markers one bone, the thigh cluster another.
   ASSERT_NO_FATAL_FAILURE(ExpectMarkersOnBones(
       f->calibration, f->labels,

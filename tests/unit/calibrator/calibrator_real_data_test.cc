@@ -893,7 +893,8 @@ TEST(CalibratorRealPlugInGait, DISABLED_FunctionalLHipFitsPlugInGaitsRegressionH
 // bones and the structure is not named. Measured (2026-12-15), ours minus Plug-in Gait's, RMS
 // over the frames (forward, left, up bias in the pelvis's frame): hips 34.8 mm (9.8, 23.1, 23.9)
 // and 55.3 mm (49.3, -21.1, -13.1), knees 83.6 and 80.2 mm (58 and 46 lateral), ankles 41.6
-// and 31.3 mm. Hip-knee distances 442 and 382 mm (Plug-in Gait's 423 and 433, Test.vsk's
+// and 31.3 mm, shoulders (against the humerus's proximal point LHUP / RHUP) 89.7 and 119.3 mm, 81
+// and 116 mm low. Hip-knee distances 442 and 382 mm (Plug-in Gait's 423 and 433, Test.vsk's
 // UpperLegLength 427.7), knee-ankle 424 and 417 (Plug-in Gait's 351 and 338, LowerLegLength 437.3).
 TEST(CalibratorRealPlugInGait, DISABLED_MovementTrialJointCentresMatchPlugInGait) {
   MOCAP_REQUIRE_REAL_DATA(path, "plugin_gait/pycgm_Test/Movement_trial.c3d");
@@ -909,7 +910,8 @@ TEST(CalibratorRealPlugInGait, DISABLED_MovementTrialJointCentresMatchPlugInGait
   for (const auto& [a, b, r] :
        {std::tuple{"LASI", "LTHI", "LFEP"}, std::tuple{"RASI", "RTHI", "RFEP"},
         std::tuple{"LTHI", "LTIB", "LFEO"}, std::tuple{"RTHI", "RTIB", "RFEO"},
-        std::tuple{"LTIB", "LTOE", "LTIO"}, std::tuple{"RTIB", "RTOE", "RTIO"}}) {
+        std::tuple{"LTIB", "LTOE", "LTIO"}, std::tuple{"RTIB", "RTOE", "RTIO"},
+        std::tuple{"T10", "LUPA", "LHUP"}, std::tuple{"T10", "RUPA", "RHUP"}}) {
     const JointTrajectory* j = JointBetween(c.value(), movement.markers.labels, a, b);
     EXPECT_NE(j, nullptr) << a << "-" << b;
     if (!j) continue;

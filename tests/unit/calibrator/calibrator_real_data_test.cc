@@ -422,7 +422,10 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
 // turns with it (a chest whose markers ride with the shoulder girdle) moves it away from them, by
 // k / (1 - k). Solved alone in part of the trunk's markers: the left shoulder is 85 mm high in
 // the chest's six, 27 in the whole trunk's; the hips 31 and 26 mm high in the four waist markers'.
-// A likely cause, not yet shown; even the waist markers leave the hips some 30 mm high.
+// Even the waist markers leave the hips some 30 mm high. Not the joint fit's fault: on BTK's
+// functional hip trial (CalibratorRealPlugInGait below) the same fit puts the hip 5-12 mm from
+// three functional methods' centres, with a two-marker thigh and a one-axis swing no higher, and
+// Plug-in Gait's regression hip sits 18 mm below them: 01_01's waist markers or 01.asf's hip.
 TEST(CalibratorReal, DISABLED_Cmu0101LongBonesMatchTheAsf) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   const SkeletonCalibration* c = Cmu0101FromClouds(path);

@@ -939,7 +939,8 @@ TEST(CalibratorRealPlugInGait, DISABLED_MovementTrialJointCentresMatchPlugInGait
 // then every frame), in the pelvis's frame of its four markers, from `thigh` (labels) and over the
 // frames `keep` allows: how much the centre owes to the thigh's markers and to the motion.
 Eigen::Vector3d HipSolvedAlone(const LabelledFile& file, const std::vector<std::string>& thigh,
-                               const std::vector<char>& keep, double* cost_m) {
+                               const std::vector<char>& keep, double* cost_m,
+                               const PelvisMarkers& pelvis_markers = kPlugInGaitPelvis) {
   LabelledSequence sequence = file.sequence;
   for (int f = 0; f < sequence.frame_count; ++f)
     if (!keep[f])
@@ -951,7 +952,8 @@ Eigen::Vector3d HipSolvedAlone(const LabelledFile& file, const std::vector<std::
         if (file.labels[m] == label) out.push_back(static_cast<int>(m));
     return out;
   };
-  const BoneMotion pelvis = EstimateBoneMotion(sequence, indices({"LASI", "RASI", "LPSI", "RPSI"}));
+  const BoneMotion pelvis = EstimateBoneMotion(
+      sequence, indices({pelvis_markers.begin(), pelvis_markers.end()}));
   const BoneMotion femur = EstimateBoneMotion(sequence, indices(thigh));
   const JointEstimationOptions options;
   const JointEstimate initial =
@@ -959,7 +961,7 @@ Eigen::Vector3d HipSolvedAlone(const LabelledFile& file, const std::vector<std::
                  options);
   const JointEstimate all = SolveJointAllFrames(sequence, pelvis, femur, options, initial);
   *cost_m = all.cost_m;
-  return MeanInPelvisFrame(file, all.world);
+  return MeanInPelvisFrame(file, all.world, nullptr, nullptr, pelvis_markers);
 }
 
 // The frames in which the thigh turned, relative to the pelvis, about one axis only: the rotation
@@ -1104,6 +1106,73 @@ TEST(CalibratorRealPlugInGait, DISABLED_Cmu0101HipsWhereTheFunctionalTrialsAre) 
               << ", minus the functional trial's " << ((scaled - functional) * width * 1000).transpose()
               << " mm at 01_01's size\n";
     EXPECT_LT((scaled - functional).norm() * width, 0.015) << thigh;
+  }
+}
+
+// 01_01's hips solved alone in its four waist markers' frame (the pelvis piece the calibration
+// uses), over the frames where those markers keep their shape best and over those where they keep
+// it worst (the per-frame RMS of their rigid fit, split at its median, 2.0 mm): whether the waist
+// markers' own motion through the jumps moves the hips. Measured (2026-12-15, forward / left / up
+// in the waist frame, mm): every frame left -93.2, 76.8, -92.5 and right -88.0, -111.9, -100.3 (the
+// calibration's own); the loose half -95.6, 89.1, -88.4 and -88.3, -112.7, -101.3 (height +4.0 and
+// -0.9: the loose frames decide the fit); the rigid half -91.0, 116.4, -111.5 and -69.4, -110.8,
+// -153.7: 19 and 53 mm lower. The frames in which the waist keeps its shape put the hips lower, by
+// as much as 01_01's excess over 01.asf (35 and 19 mm) or more; that half also holds more of the
+// still frames, which fix a centre less well (the left one moved 40 mm along its axis), though the
+// solve leaves out the frames near the joint's rest pose in either half (rest_range_fraction).
+TEST(CalibratorRealLabelled, Cmu0101HipsAreLowerWhereTheWaistKeepsItsShape) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  std::vector<int> waist;
+  for (const char* label : kCmuWaist)
+    for (size_t m = 0; m < file->labels.size(); ++m)
+      if (file->labels[m] == label) waist.push_back(static_cast<int>(m));
+  ASSERT_EQ(waist.size(), 4u);
+  const BoneMotion pelvis = EstimateBoneMotion(file->sequence, waist);
+  std::vector<double> residual(file->sequence.frame_count, -1);
+  std::vector<double> sorted;
+  for (int f = 0; f < file->sequence.frame_count; ++f) {
+    if (!pelvis.valid[f]) continue;
+    double sum = 0;
+    int n = 0;
+    for (size_t k = 0; k < waist.size(); ++k)
+      if (file->sequence.present(waist[k], f)) {
+        sum += (pelvis.world_from_local[f] * pelvis.shape[k] - file->sequence.positions[waist[k]][f])
+                   .squaredNorm();
+        ++n;
+      }
+    residual[f] = std::sqrt(sum / std::max(1, n));
+    sorted.push_back(residual[f]);
+  }
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  std::vector<char> every(file->sequence.frame_count, 1), rigid(every.size(), 0), loose(every.size(), 0);
+  for (size_t f = 0; f < every.size(); ++f) {
+    rigid[f] = residual[f] >= 0 && residual[f] <= median;
+    loose[f] = residual[f] > median;
+  }
+  std::cout << "waist fit per frame: median " << median * 1000 << " mm\n";
+  Eigen::Vector3d first[2];
+  for (const auto& [name, keep] : {std::pair{"every frame", &every}, std::pair{"rigid half", &rigid},
+                                   std::pair{"loose half", &loose}}) {
+    int side = 0;
+    for (const auto& thigh : {std::vector<std::string>{"LTHI", "LKNE"},
+                              std::vector<std::string>{"RTHI", "RKNE"}}) {
+      double cost = 0;
+      const Eigen::Vector3d hip = HipSolvedAlone(file.value(), thigh, *keep, &cost, kCmuWaist);
+      if (std::string(name) == "every frame") first[side] = hip;
+      std::cout << name << ", " << thigh[0] << ": hip " << (hip * 1000).transpose()
+                << " mm (forward, left, up), minus every frame's "
+                << ((hip - first[side]) * 1000).transpose() << ", cost " << cost * 1000 << " mm\n";
+      if (std::string(name) == "loose half") {
+        EXPECT_LT(std::abs(hip.z() - first[side].z()), 0.008) << thigh[0];
+      }
+      if (std::string(name) == "rigid half") {
+        EXPECT_LT(hip.z() - first[side].z(), -0.010) << thigh[0];
+      }
+      ++side;
+    }
   }
 }
 

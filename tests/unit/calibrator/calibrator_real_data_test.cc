@@ -1014,6 +1014,43 @@ std::vector<char> OneAxisFrames(const LabelledFile& file, const std::vector<std:
   return keep;
 }
 
+// The frames split at the median of the pelvis markers' per-frame rigid-fit RMS: `rigid` those
+// where they keep their shape best, `loose` the others. Returns the median, metres.
+double SplitByPelvisShape(const LabelledFile& file, const PelvisMarkers& markers,
+                          std::vector<char>* rigid, std::vector<char>* loose) {
+  std::vector<int> waist;
+  for (const char* label : markers)
+    for (size_t m = 0; m < file.labels.size(); ++m)
+      if (file.labels[m] == label) waist.push_back(static_cast<int>(m));
+  EXPECT_EQ(waist.size(), 4u);
+  const BoneMotion pelvis = EstimateBoneMotion(file.sequence, waist);
+  std::vector<double> residual(file.sequence.frame_count, -1);
+  std::vector<double> sorted;
+  for (int f = 0; f < file.sequence.frame_count; ++f) {
+    if (!pelvis.valid[f]) continue;
+    double sum = 0;
+    int n = 0;
+    for (size_t k = 0; k < waist.size(); ++k)
+      if (file.sequence.present(waist[k], f)) {
+        sum += (pelvis.world_from_local[f] * pelvis.shape[k] - file.sequence.positions[waist[k]][f])
+                   .squaredNorm();
+        ++n;
+      }
+    residual[f] = std::sqrt(sum / std::max(1, n));
+    sorted.push_back(residual[f]);
+  }
+  rigid->assign(file.sequence.frame_count, 0);
+  loose->assign(file.sequence.frame_count, 0);
+  if (sorted.empty()) return 0;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (int f = 0; f < file.sequence.frame_count; ++f) {
+    (*rigid)[f] = residual[f] >= 0 && residual[f] <= median;
+    (*loose)[f] = residual[f] > median;
+  }
+  return median;
+}
+
 // What CMU 01_01 changes, tried on the functional trial: its thighs have two markers (LTHI and
 // the knee's) where this one has six, and its forward jumps swing the hips about one axis only
 // (spreads 20 / 4 / 2 degrees). Neither raises the hip. Measured (2026-12-15), the left hip in
@@ -1024,7 +1061,11 @@ std::vector<char> OneAxisFrames(const LabelledFile& file, const std::vector<std:
 // -87.1. Within 3 degrees (166 frames, 21.3 / 1.6 / 1.1): six -61.9, 93.0, -83.8; two -68.7,
 // 120.7, -92.9 (22 mm lateral: a centre the data leave free along the axis). The height moves by
 // +1 to -9 mm and the six-marker centre by at most 7.9 mm: 01_01's hips, 35 and 19 mm higher than
-// 01.asf's and 31 and 26 mm in the waist markers' frame, owe that to neither.
+// 01.asf's and 31 and 26 mm in the waist markers' frame, owe that to neither. Nor does this
+// pelvis's shape matter (the frames split at the median of its four markers' rigid-fit RMS,
+// 1.4 mm): the rigid half moves the six-marker hip by -3.2, -1.5, -2.7 mm, the loose half by 0.6,
+// 1.4, 0.8 (two markers: -5.3, 7.0, -6.1 and -2.7, 8.2, -6.8), where 01_01's waist moves its
+// hips 19 and 53 mm (Cmu0101HipsAreLowerWhereTheWaistKeepsItsShape).
 TEST(CalibratorRealPlugInGait, FunctionalLHipNeitherTwoThighMarkersNorOneAxisRaiseTheHip) {
   MOCAP_REQUIRE_REAL_DATA(path, "plugin_gait/btk_functional/FunctionalLHip.c3d");
   const MarkersAndReference trial = ReadPlugInGait(path);
@@ -1034,6 +1075,21 @@ TEST(CalibratorRealPlugInGait, FunctionalLHipNeitherTwoThighMarkersNorOneAxisRai
   const std::vector<char> every(file.sequence.frame_count, 1);
   double cost = 0;
   const Eigen::Vector3d full = HipSolvedAlone(file, cluster, every, &cost);
+  std::vector<char> rigid, loose;
+  const double median = SplitByPelvisShape(file, kPlugInGaitPelvis, &rigid, &loose);
+  for (const auto& [name, keep] : {std::pair{"rigid", &rigid}, std::pair{"loose", &loose}})
+    for (const auto* thigh : {&cluster, &pair}) {
+      const Eigen::Vector3d hip = HipSolvedAlone(file, *thigh, *keep, &cost);
+      std::cout << "pelvis fit " << name << " half (median " << median * 1000 << " mm), "
+                << thigh->size() << " markers: minus every frame's "
+                << ((hip - full) * 1000).transpose() << " mm\n";
+      // Unlike 01_01's (19 and 53 mm lower in its rigid half), this pelvis's shape changes
+      // nothing that matters.
+      EXPECT_LT(std::abs(hip.z() - full.z()), 0.008) << name << ", " << thigh->size();
+      if (thigh == &cluster) {
+        EXPECT_LT((hip - full).norm(), 0.006) << name;
+      }
+    }
   for (double off_deg : {1e3, 5.0, 3.0}) {
     Eigen::Vector3d spreads = Eigen::Vector3d::Zero();
     const std::vector<char> keep =
@@ -1124,34 +1180,8 @@ TEST(CalibratorRealLabelled, Cmu0101HipsAreLowerWhereTheWaistKeepsItsShape) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
   ASSERT_TRUE(file.ok()) << file.status().message();
-  std::vector<int> waist;
-  for (const char* label : kCmuWaist)
-    for (size_t m = 0; m < file->labels.size(); ++m)
-      if (file->labels[m] == label) waist.push_back(static_cast<int>(m));
-  ASSERT_EQ(waist.size(), 4u);
-  const BoneMotion pelvis = EstimateBoneMotion(file->sequence, waist);
-  std::vector<double> residual(file->sequence.frame_count, -1);
-  std::vector<double> sorted;
-  for (int f = 0; f < file->sequence.frame_count; ++f) {
-    if (!pelvis.valid[f]) continue;
-    double sum = 0;
-    int n = 0;
-    for (size_t k = 0; k < waist.size(); ++k)
-      if (file->sequence.present(waist[k], f)) {
-        sum += (pelvis.world_from_local[f] * pelvis.shape[k] - file->sequence.positions[waist[k]][f])
-                   .squaredNorm();
-        ++n;
-      }
-    residual[f] = std::sqrt(sum / std::max(1, n));
-    sorted.push_back(residual[f]);
-  }
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double median = sorted[sorted.size() / 2];
-  std::vector<char> every(file->sequence.frame_count, 1), rigid(every.size(), 0), loose(every.size(), 0);
-  for (size_t f = 0; f < every.size(); ++f) {
-    rigid[f] = residual[f] >= 0 && residual[f] <= median;
-    loose[f] = residual[f] > median;
-  }
+  std::vector<char> every(file->sequence.frame_count, 1), rigid, loose;
+  const double median = SplitByPelvisShape(file.value(), kCmuWaist, &rigid, &loose);
   std::cout << "waist fit per frame: median " << median * 1000 << " mm\n";
   Eigen::Vector3d first[2];
   for (const auto& [name, keep] : {std::pair{"every frame", &every}, std::pair{"rigid half", &rigid},

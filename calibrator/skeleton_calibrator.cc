@@ -513,6 +513,11 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                                                {options.split_track_radius_m}, &out.labelled);
   if (sum.merged_shape_pieces > 0)
     variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone of two markers that lost one: its pieces keep one distance to the other.
+  const int by_partner = MergePiecesByPartner(variation, pair_rigid_std,
+                                              {options.split_track_radius_m}, &out.labelled);
+  if (by_partner > 0)
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
   if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
   const int nb = clusters->bone_count();
@@ -540,6 +545,8 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
       MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
     }
   }
+  // Counted with the split tracks (one marker seen in turns), though merged before clustering.
+  sum.merged_split_tracks += by_partner;
   SetAsideRareTracks(seq, options.clustering.min_overlap_frames, &clustered, &sum.rare_tracks);
   if (!sum.rare_tracks.empty())
     sum.warnings.push_back(std::to_string(sum.rare_tracks.size()) +

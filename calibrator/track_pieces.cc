@@ -219,53 +219,49 @@ double UniqueMisfit(const DistanceVariation& v, double rigid_std, double radius_
   return fit.difference_m;
 }
 
-}  // namespace
-
-int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
-                       const TrackPieceOptions& options, LabelledSequence* sequence) {
-  const int n = sequence->marker_count();
-  std::vector<int> seen(n, 0);
-  for (int m = 0; m < n; ++m)
-    for (int f = 0; f < sequence->frame_count; ++f) seen[m] += sequence->present(m, f);
+// The tracks' frames seen and, for every ordered pair, whether they share (almost) no frame
+// and follow each other: apart[a * n + b] is 1 when a comes first, 2 when b does, 0 when they
+// are seen together or (when `ordered`) interleave; without `ordered` tracks that interleave are
+// 1 too (a marker in three pieces, the labelling having joined the first and the last).
+struct TrackSpans {
+  int n = 0;
+  std::vector<int> seen;
+  std::vector<char> apart;
+};
+TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
+                   const LabelledSequence& sequence, bool ordered) {
+  TrackSpans out;
+  const int n = out.n = sequence.marker_count();
+  out.seen.assign(n, 0);
   std::vector<int> first(n, -1), last(n, -1);
   for (int m = 0; m < n; ++m)
-    for (int f = 0; f < sequence->frame_count; ++f)
-      if (sequence->present(m, f)) {
+    for (int f = 0; f < sequence.frame_count; ++f)
+      if (sequence.present(m, f)) {
+        ++out.seen[m];
         if (first[m] < 0) first[m] = f;
         last[m] = f;
       }
-  // apart[a * n + b]: the two tracks share (almost) no frame and follow each other: 1 when a
-  // comes first, 2 when b does, 0 when they are seen together or interleave.
-  std::vector<char> apart(static_cast<size_t>(n) * n, 0);
+  out.apart.assign(static_cast<size_t>(n) * n, 0);
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b) {
       if (a == b || first[a] < 0 || first[b] < 0) continue;
-      const double shared = options.max_shared_fraction * std::min(seen[a], seen[b]);
+      const double shared = options.max_shared_fraction * std::min(out.seen[a], out.seen[b]);
       if (v.count(a, b) > shared) continue;
-      if (last[a] <= first[b] + shared) apart[a * n + b] = 1;
-      else if (last[b] <= first[a] + shared) apart[a * n + b] = 2;
+      if (last[a] <= first[b] + shared) out.apart[a * n + b] = 1;
+      else if (last[b] <= first[a] + shared) out.apart[a * n + b] = 2;
+      else if (!ordered) out.apart[a * n + b] = 1;
     }
-  std::vector<std::vector<int>> partners(n);
-  for (int a = 0; a < n; ++a)
-    for (int p = 0; p < n; ++p)
-      if (p != a && v.stddev(a, p) <= rigid_std_m) partners[a].push_back(p);
-  std::vector<std::pair<double, std::pair<int, int>>> candidates;  // (misfit, (a, b))
-  for (int a = 0; a < n; ++a)
-    for (int b = a + 1; b < n; ++b) {
-      if (!apart[a * n + b] || seen[a] < options.min_piece_frames ||
-          seen[b] < options.min_piece_frames)
-        continue;
-      double best = std::numeric_limits<double>::infinity();
-      for (int p : partners[a])
-        for (int q : partners[a])
-          for (int r : partners[b])
-            for (int t : partners[b])
-              if (p < q && r != t)
-                best = std::min(best, UniqueMisfit(v, rigid_std_m, options.radius_m, apart, n, a,
-                                                   p, q, b, r, t));
-      if (std::isfinite(best)) candidates.push_back({best, {a, b}});
-    }
-  // A track with two candidates that are not pieces of one marker themselves is ambiguous.
+  return out;
+}
+
+// Merges the candidate pairs (misfit, (a, b)) best-fitting first, leaving out a track with two
+// candidates that are not pieces of one marker themselves, and joining groups only while all
+// their tracks stay apart in time; the merged tracks are removed from `sequence` (indices
+// renumbered in track order). Returns the merges.
+int MergeCandidates(std::vector<std::pair<double, std::pair<int, int>>> candidates,
+                    const TrackSpans& spans, LabelledSequence* sequence) {
+  const int n = spans.n;
+  const std::vector<char>& apart = spans.apart;
   std::vector<std::pair<double, std::pair<int, int>>> unique;
   for (const auto& c : candidates) {
     const auto [a, b] = c.second;
@@ -281,11 +277,10 @@ int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
     }
     if (!ambiguous) unique.push_back(c);
   }
-  candidates = std::move(unique);
-  std::sort(candidates.begin(), candidates.end());
+  std::sort(unique.begin(), unique.end());
   PieceGroups groups(n);
   int merges = 0;
-  for (const auto& [misfit, ab] : candidates) {
+  for (const auto& [misfit, ab] : unique) {
     const int ra = groups.Find(ab.first), rb = groups.Find(ab.second);
     if (ra == rb) continue;
     bool all_apart = true;
@@ -312,6 +307,67 @@ int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
   std::vector<std::vector<int>> no_clusters;
   RemoveTracks(gone, sequence, &no_clusters);
   return merges;
+}
+
+}  // namespace
+
+int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
+                       const TrackPieceOptions& options, LabelledSequence* sequence) {
+  const TrackSpans spans = SpansOf(v, options, *sequence, true);
+  const int n = spans.n;
+  const std::vector<char>& apart = spans.apart;
+  const std::vector<int>& seen = spans.seen;
+  std::vector<std::vector<int>> partners(n);
+  for (int a = 0; a < n; ++a)
+    for (int p = 0; p < n; ++p)
+      if (p != a && v.stddev(a, p) <= rigid_std_m) partners[a].push_back(p);
+  std::vector<std::pair<double, std::pair<int, int>>> candidates;  // (misfit, (a, b))
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (!apart[a * n + b] || seen[a] < options.min_piece_frames ||
+          seen[b] < options.min_piece_frames)
+        continue;
+      double best = std::numeric_limits<double>::infinity();
+      for (int p : partners[a])
+        for (int q : partners[a])
+          for (int r : partners[b])
+            for (int t : partners[b])
+              if (p < q && r != t)
+                best = std::min(best, UniqueMisfit(v, rigid_std_m, options.radius_m, apart, n, a,
+                                                   p, q, b, r, t));
+      if (std::isfinite(best)) candidates.push_back({best, {a, b}});
+    }
+  return MergeCandidates(std::move(candidates), spans, sequence);
+}
+
+int MergePiecesByPartner(const DistanceVariation& v, double rigid_std_m,
+                         const TrackPieceOptions& options, LabelledSequence* sequence) {
+  // The pieces' order does not matter here: one partner holds no correspondence to keep.
+  const TrackSpans spans = SpansOf(v, options, *sequence, false);
+  const int n = spans.n;
+  std::vector<std::pair<double, std::pair<int, int>>> candidates;  // (misfit, (a, b))
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b) {
+      if (!spans.apart[a * n + b] || spans.seen[a] < options.min_piece_frames ||
+          spans.seen[b] < options.min_piece_frames)
+        continue;
+      // Every track rigid with both must keep one distance to both (within three standard
+      // deviations of the difference, at least 2 mm, at most the radius); the worst share of
+      // the tolerance is the misfit.
+      int common = 0;
+      double misfit = 0;
+      for (int p = 0; p < n && std::isfinite(misfit); ++p) {
+        const double sa = v.stddev(a, p), sb = v.stddev(b, p);
+        if (p == a || p == b || !(sa <= rigid_std_m) || !(sb <= rigid_std_m)) continue;
+        const double tolerance = std::clamp(3 * std::hypot(sa, sb), 0.002, options.radius_m);
+        const double difference = std::abs(v.mean(a, p) - v.mean(b, p));
+        misfit = difference <= tolerance ? std::max(misfit, difference / tolerance)
+                                         : std::numeric_limits<double>::infinity();
+        ++common;
+      }
+      if (common > 0 && std::isfinite(misfit)) candidates.push_back({misfit, {a, b}});
+    }
+  return MergeCandidates(std::move(candidates), spans, sequence);
 }
 
 int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequence* sequence,

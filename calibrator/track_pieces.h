@@ -76,6 +76,20 @@ int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequen
 int MergePiecesByShape(const DistanceVariation& variation, double rigid_std_m,
                        const TrackPieceOptions& options, LabelledSequence* sequence);
 
+// A bone of two markers has no triangle for MergePiecesByShape and no frame for
+// MergeTrackPiecesAcrossBones: when one of its markers is lost, the pieces before and after are
+// placed only by their distance to the other, which stays in view. Tracks a and b are one marker
+// when they are (almost) never seen together (in whatever order: the labelling may have joined
+// a marker's first and last pieces around a middle one), at least one track is rigid
+// with both (distance std at most `rigid_std_m`), and every track rigid with both keeps one mean
+// distance to both (within three standard deviations of their difference, at least 2 mm, at
+// most the radius). Pieces of two markers rarely sit at one distance from a common rigid partner
+// within millimetres; a track with two such matches that are not pieces of one marker themselves
+// (the partner of a piece seen only while its joint held still is rigid with both sides) is left
+// alone. Merges as MergePiecesByShape does; returns the tracks merged away.
+int MergePiecesByPartner(const DistanceVariation& variation, double rigid_std_m,
+                         const TrackPieceOptions& options, LabelledSequence* sequence);
+
 // Removes the tracks marked in `gone` from `sequence` and renumbers `clusters` to the tracks
 // kept; clusters left empty go. For every step that merges or drops tracks after clustering.
 void RemoveTracks(const std::vector<char>& gone, LabelledSequence* sequence,

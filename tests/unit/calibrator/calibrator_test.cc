@@ -606,14 +606,17 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met (2026-12-15): refused, "1 of 12 bones join it nowhere" (a bone of 5 tracks). The
-// labelling gives 32 tracks for 22 markers; with two markers per bone a lost marker's pieces have
-// no bone of three to be placed on (MergeTrackPiecesAcrossBones) and no rigid triangle
-// (MergePiecesByShape), and pieces never seen together carry no distance evidence, so pieces of
-// different bones cluster together: the bone left out holds three pieces of LeftFoot M15 (frames
-// 620-790, 805-971, 1063-1223) and two of RightFoot M21 (389-1031, 1206-1398); another holds
-// LeftFoot M14 (0-581) with LeftLowerLeg M13 (664-1430), and the head's two markers come as two
-// bones of two pieces each.
+// Not met (2026-12-15): refused, "1 of 10 bones join it nowhere" (before the merge of a two-marker
+// bone's pieces by their partner, MergePiecesByPartner: 3 of 10). The labelling gives 31 tracks
+// for 22 markers; the partner merge joins the shin's LeftLowerLeg M13 (0-632, 664-1430) and the
+// thigh's RightUpperLeg M17 (0-930, 971-1439), the merge across bones the head's M9, and 26 tracks
+// are left. The left foot was hidden whole twice: its two markers come back as new tracks with
+// no partner in view on both sides and a shape of one distance, which fits its mirror image
+// (M15 0-607 with M14 0-581, then M15 620-790 with M14 617-759, dropped as too short), and the
+// labelling's tracks from frame 805 on take M14 and M15 in turns (341/167 and 135/363 frames);
+// one track holds LeftFoot M15 and RightFoot M21 (28/24 frames). The bone left out is a
+// LeftFoot M15 piece (0-607) clustered with a Head M8 piece (593-1223): never seen together,
+// they carry no distance evidence either way.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
@@ -691,6 +694,32 @@ TEST(CalibratorSplitTracks, OneMarkerSeenInTurnsIsMergedIntoOne) {
   EXPECT_EQ(c->summary.merged_split_tracks, 1);
   EXPECT_EQ(c->skeleton.marker_count(), gym.truth.marker_count());
   EXPECT_EQ(c->labelled.marker_count(), gym.truth.marker_count());
+}
+
+// A bone of two markers has no frame to place a lost marker's pieces in: its pieces are one
+// marker by their one distance to the partner that stayed in view (MergePiecesByPartner), in
+// whatever order they come (here the first and last thirds are one track, the middle another,
+// with an occlusion on either side).
+TEST(CalibratorSplitTracks, PiecesOfATwoMarkerBoneAreMergedByTheirPartner) {
+  GymOptions o = Case(6, 1.0, 2, 0, false);
+  o.dropout_start = 0;
+  const GymSequence gym = MakeGymSequence(o);
+  LabelledSequence tracks = TruthTrajectories(gym);
+  const int marker = 13;  // the second marker of the left shin
+  ASSERT_EQ(gym.truth.bone(gym.truth.marker(marker).bone).name, "LeftLowerLeg");
+  const int third = tracks.frame_count / 3;
+  std::vector<Eigen::Vector3d> middle(tracks.frame_count, MissingPoint());
+  for (int f = third; f < 2 * third; ++f) std::swap(middle[f], tracks.positions[marker][f]);
+  for (int f : {third, 2 * third - 20})
+    for (int g = f; g < f + 20; ++g) middle[g] = tracks.positions[marker][g] = MissingPoint();
+  tracks.positions.push_back(std::move(middle));
+  Result<SkeletonCalibration> c = CalibrateTrajectories(tracks, "split", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->labelled.marker_count(), gym.truth.marker_count());
+  EXPECT_GE(c->summary.merged_split_tracks, 1);
+  const Accuracy a = Measure(gym, c.value());
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
 }
 
 TEST(CalibratorBadInput, TooFewFramesIsAnError) {

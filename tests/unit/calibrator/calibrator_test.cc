@@ -570,12 +570,20 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (2026-12-15, after the shape merge of a bone
-// hidden whole; unchanged by it): every body gives a skeleton, but with markers on the wrong bone
-// (Full41Seed1 1, Seed2 5, Seed3 28 with the sides mirrored, NoLeftArmSeed5 7, NoRightLegSeed6 6),
-// model joint RMS 27, 32, 84, 9.4, 7.1 mm (per frame 22, 32, 432, 10.4, 7.3 mm) and worst length
-// 3.0, 71, 46, 2.8, 2.5 %. Seed1: the LeftLowerArm joint 63 mm off and a RightHand of one marker;
-// Seed2: a Neck bone of one marker and the Head length -71 %.
+// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15, the same with and
+// without the merge of a two-marker bone's pieces by their partner): markers on the wrong bone
+// Full41Seed1 45, Seed2 5, Seed3 42, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS -, 13.5,
+// -, 4.9, 16.9 mm; worst length -, 6.3, -, 2.2, 3.2 % (-: the structure does not fit the humanoid
+// template and every bone keeps a generic name). Seed1: the head hidden whole (frames 1910-2002)
+// comes back as four new tracks that the shape merge leaves alone (its four markers make a
+// near-symmetric rectangle, every triangle fits its mirror image), and a second head bone fails
+// the template. Seed3: the labelling's tracks take LWRA and LWRB in turns (170/1451 and
+// 1665/278 frames, and 44 frames of RELB/RUPA/RFRM on three tracks), the forearm splits in two
+// and the upper arm carries two children. Seed2: RightFoot RMT5 on the Hips and RHEE, RTOE on
+// the RightLowerLeg after the re-clustering (the foot hidden whole 1615-1787 with an RKNE
+// piece), RFRM on the RightHand; Seed6: LHEE on the Hips, LKNE and LTOE on the LeftLowerLeg (a
+// track holds LTOE 261 and LMT5 1220 frames). Seed5: every marker right, the joints and lengths
+// off as from the trajectories (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();

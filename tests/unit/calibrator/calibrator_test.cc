@@ -564,6 +564,8 @@ TEST(CalibratorStudioNoWobble, ModelJointCentresFromTrajectories) {
 // correlation time counted: ankles 1.8-6.8 mm, overall 2.8-5.0 mm with the hands at the best
 // estimator's figure). Per frame (the joint from the wobbling
 // markers of each frame, the tracker's figure) 5.5-6.6 mm. Without wobble 0.44 mm, <= 0.22 %.
+// The hip and knee of a two-marker thigh solved together (tried 2026-12-15, not kept) gave 5.90,
+// 6.59, 4.80, 6.98, 4.85 mm and 1.7-2.6 %: no better (BENCHMARKS.md).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(model_.joint_rms_m, 0.003) << "per frame " << accuracy_.joint_rms_m * 1000 << " mm";

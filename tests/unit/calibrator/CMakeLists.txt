@@ -9,7 +9,10 @@ mocap_add_test(NAME calibrator_labelling_sim_test SOURCES labelling_sim_test.cc
   LIBS mocap_calibrator mocap_sim)
 
 mocap_add_test(NAME calibrator_real_data_test SOURCES calibrator_real_data_test.cc
-  LIBS mocap_calibrator)
+  real_recordings.cc LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_plugin_gait_real_data_test SOURCES plugin_gait_real_data_test.cc
+  real_recordings.cc LIBS mocap_calibrator)
 
 mocap_add_test(NAME calibrator_labelling_real_data_test SOURCES labelling_real_data_test.cc
   LIBS mocap_calibrator mocap_formats)

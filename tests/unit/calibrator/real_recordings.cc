@@ -1,0 +1,101 @@
+#include "tests/unit/calibrator/real_recordings.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <iostream>
+#include <optional>
+#include <random>
+
+#include "calibrator/c3d_input.h"
+#include "services/formats/c3d.h"
+
+namespace mocap::calibrator {
+
+Result<LabelledFile> LabelledFromFile(const std::filesystem::path& path) {
+  formats::C3dReadOptions options;
+  options.read_analog = false;
+  Result<formats::C3dFile> file = formats::ReadC3d(path, options);
+  if (!file.ok()) return file.status();
+  const formats::C3dFile& c3d = file.value();
+  LabelledFile out;
+  out.sequence.rate_hz = c3d.point_rate_hz > 0 ? c3d.point_rate_hz : 120.0;
+  out.sequence.frame_count = c3d.frame_count;
+  for (int i = 0; i < c3d.point_count; ++i) {
+    std::string label = i < static_cast<int>(c3d.labels.size()) ? c3d.labels[i] : "";
+    if (const auto colon = label.find(':'); colon != std::string::npos)
+      label = label.substr(colon + 1);
+    std::vector<Eigen::Vector3d> trajectory(c3d.frame_count, MissingPoint());
+    for (int f = 0; f < c3d.frame_count; ++f)
+      if (c3d.IsValid(f, i)) trajectory[f] = c3d.PositionMetres(f, i);
+    out.labels.push_back(label);
+    out.sequence.positions.push_back(std::move(trajectory));
+  }
+  return out;
+}
+
+Result<PointCloudSequence> ShuffledClouds(const std::filesystem::path& path, uint64_t seed) {
+  Result<PointCloudSequence> clouds = ReadPointClouds(path);
+  if (!clouds.ok()) return clouds;
+  std::mt19937_64 rng(seed);
+  for (auto& frame : clouds->frames) std::shuffle(frame.begin(), frame.end(), rng);
+  return clouds;
+}
+
+std::string TreeWithLabels(const SkeletonCalibration& c, const std::vector<std::string>& labels) {
+  std::string t;
+  const model::Skeleton& s = c.skeleton;
+  for (int b = 0; b < s.bone_count(); ++b) {
+    t += s.bone(b).name + " <- " + (s.bone(b).parent >= 0 ? s.bone(s.bone(b).parent).name : "-") +
+         " [";
+    for (int m = 0; m < static_cast<int>(c.bone_of_marker.size()); ++m)
+      if (c.bone_of_marker[m] == b) t += " " + (m < static_cast<int>(labels.size()) ? labels[m] : "?");
+    t += " ]\n";
+  }
+  return t;
+}
+
+void PrintSummary(const SkeletonCalibration& c) {
+  const MarkerClusteringSummary& k = c.summary.clustering;
+  std::cout << "clustering: " << k.bones_before_merge << " clusters, one-bone fit "
+            << k.one_bone_fit_m * 1000 << " mm, merges (mm):";
+  for (double f : k.merge_fits_m) std::cout << " " << f * 1000;
+  std::cout << " -> " << k.bones << "\n";
+  std::cout << c.skeleton.bone_count() << " bones, " << c.skeleton.marker_count()
+            << " markers, joint cost " << c.summary.joint_cost_m * 1000 << " mm, "
+            << c.summary.seconds << " s\n";
+  for (const auto& b : c.summary.parameters.bones)
+    std::cout << "  " << b.name << ": " << b.markers << " markers, length " << b.length_m * 1000
+              << " mm, motion " << b.motion_rad * 180 / M_PI << " deg\n";
+  for (const auto& w : c.summary.warnings) std::cout << "warning: " << w << "\n";
+}
+
+void ExpectMarkersOnBones(const SkeletonCalibration& c, const std::vector<std::string>& labels,
+                          const std::map<std::string, std::string>& bone_of) {
+  for (size_t m = 0; m < labels.size(); ++m) {
+    const auto it = bone_of.find(labels[m]);
+    if (it == bone_of.end()) continue;
+    ASSERT_GE(c.bone_of_marker[m], 0) << it->first;
+    EXPECT_EQ(c.skeleton.bone(c.bone_of_marker[m]).name, it->second) << it->first;
+  }
+}
+
+const SkeletonCalibration* Cmu0101FromClouds(const std::string& path) {
+  static std::optional<Result<SkeletonCalibration>> calibrated;
+  if (!calibrated) {
+    Result<PointCloudSequence> clouds = ShuffledClouds(path, 101);
+    if (!clouds.ok()) {
+      ADD_FAILURE() << clouds.status().message();
+      return nullptr;
+    }
+    calibrated.emplace(CalibrateSkeleton(clouds.value(), {}));
+    if (calibrated->ok()) PrintSummary(calibrated->value());
+  }
+  if (!calibrated->ok()) {
+    ADD_FAILURE() << calibrated->status().message();
+    return nullptr;
+  }
+  return &calibrated->value();
+}
+
+}  // namespace mocap::calibrator

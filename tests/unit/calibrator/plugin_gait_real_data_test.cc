@@ -39,21 +39,16 @@ MarkersAndReference SplitComputedPoints(const LabelledFile& file,
   out.markers.sequence.rate_hz = file.sequence.rate_hz;
   out.markers.sequence.frame_count = file.sequence.frame_count;
   for (size_t m = 0; m < file.labels.size(); ++m) {
-    // Some of these files hold the points that were not recorded as valid samples at the
-    // world's origin: missing.
-    std::vector<Eigen::Vector3d> trajectory = file.sequence.positions[m];
+    const std::vector<Eigen::Vector3d>& trajectory = file.sequence.positions[m];
     bool seen = false;
-    for (auto& p : trajectory) {
-      if (IsPresent(p) && p.isZero(0)) p = MissingPoint();
-      seen |= IsPresent(p);
-    }
+    for (const auto& p : trajectory) seen |= IsPresent(p);
     if (computed.count(file.labels[m])) {
-      out.reference[file.labels[m]] = std::move(trajectory);
+      out.reference[file.labels[m]] = trajectory;
       continue;
     }
     if (!seen) continue;
     out.markers.labels.push_back(file.labels[m]);
-    out.markers.sequence.positions.push_back(std::move(trajectory));
+    out.markers.sequence.positions.push_back(trajectory);
   }
   return out;
 }

@@ -283,6 +283,33 @@ class Matcher {
 void SwapMirroredLimbs(const Eigen::Vector3d& left, const TreeGeometry& g,
                        std::vector<std::string>* names);
 
+// A forward cue without feet: the head's markers' centroid lies forward of the head's joint on
+// the trunk (the neck is behind the face), measured across `up` at rest. Measured against the
+// feet's forward on bodies that have both (2026-12-15): studio gym bodies +9 to +14 mm of 9-14,
+// CMU 85_12 +41 of 42, CMU 01_01 +24 of 48 and +33 of 40 mm (one of 01_01's candidate trees,
+// whose Head lies 20 cm off its joint, -74 mm); markers placed around the head at random (not on
+// a face and a back of the head) give no cue (-9 to +6 mm).
+constexpr double kMinHeadForward = 0.005;
+
+Eigen::Vector3d HeadForward(const TreeGeometry& g, const std::vector<std::string>& names,
+                            const Eigen::Vector3d& up) {
+  auto is = [&](int b, std::initializer_list<std::string_view> set) {
+    return std::find(set.begin(), set.end(), names[b]) != set.end();
+  };
+  for (size_t j = 0; j < g.joints.size(); ++j) {
+    const auto [a, b] = g.joints[j];
+    for (const auto& [head, trunk] : {std::pair(a, b), std::pair(b, a)}) {
+      if (!is(head, {"Head", "Neck"}) || !is(trunk, {"Neck", "Chest", "Spine", "Hips"})) continue;
+      if (names[head] == "Neck" && std::find(names.begin(), names.end(), "Head") != names.end())
+        continue;  // the Head's own joint is the cue, not the Neck's
+      if (g.markers_at_rest[head].empty()) continue;
+      Eigen::Vector3d h = Centroid(g.markers_at_rest[head]) - g.joint_at_rest[j];
+      return h - h.dot(up) * up;
+    }
+  }
+  return Eigen::Vector3d::Zero();
+}
+
 // Swaps Left/Right names where the geometry says the matcher picked the mirror image.
 void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
                    std::vector<std::string>* notes) {
@@ -328,8 +355,17 @@ void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
   }
   forward -= forward.dot(up) * up;
   if (forward.norm() < 0.02) {
-    notes->push_back("left/right: no feet to tell the facing direction; sides kept as matched");
-    return;
+    // Never overrides the feet: only a body without them takes its facing from the head.
+    forward = HeadForward(g, *names, up);
+    if (forward.norm() < kMinHeadForward) {
+      notes->push_back(
+          "left/right: no feet and no head markers forward of the head's joint to tell the facing "
+          "direction; sides kept as matched");
+      return;
+    }
+    notes->push_back("left/right: no feet; facing from the head's markers, " +
+                     std::to_string(static_cast<int>(std::lround(forward.norm() * 1000))) +
+                     " mm forward of the head's joint");
   }
   SwapMirroredLimbs(up.cross(forward.normalized()), g, names);
 }

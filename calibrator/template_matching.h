@@ -14,8 +14,11 @@
 // head, both ends leaves): the arms hang from the chest about two thirds of the way from the
 // pelvis's markers to the head's, in any pose and world. Left and right are symmetric in the
 // template; they are told apart by handedness from the rest pose: up points from the Hips to the
-// head end of the spine, forward along the feet (ankle to toe), and left = up x forward. Nothing is
-// assumed about the world's up axis or the actor's facing.
+// head end of the spine, forward along the feet (ankle to toe), and left = up x forward. A body
+// without feet (an upper body) takes forward from its head instead: the head's markers' centroid
+// lies forward of the head's joint (the neck is behind the face; 9-41 mm on the studio bodies and
+// CMU takes), used only when the feet give no direction and above 5 mm, else the sides are kept as
+// matched (a note says which). Nothing is assumed about the world's up axis or the actor's facing.
 //
 // A structure without a branching bone, or one that does not fit the template, keeps generic
 // names (`bone_<n>`) with the most central bone as the root.

@@ -165,6 +165,40 @@ TEST(CalibratorTemplate, UpperBodyWithPelvisIsRootedAtThePelvis) {
   }
 }
 
+// An upper body with its pelvis and no feet: nothing points forward along the ground, so the
+// sides come from the head, whose markers sit forward of its joint (the neck is behind the face).
+// The arms are added in either order, and in one of them the match alone gives mirrored sides.
+TEST(CalibratorTemplate, UpperBodyTakesItsFacingFromTheHead) {
+  for (const double first : {-1.0, 1.0}) {
+    Actor a;
+    const int hips = a.Add("Hips", -1, V::Zero(),
+                           {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                            V(-0.08, -0.08, 1.02)});
+    const int chest = a.Add("Chest", hips, V(0, 0, 1.3),
+                            {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
+    for (const double side : {first, -first}) {
+      const std::string s = side < 0 ? "Left" : "Right";
+      const double sx = 0.2 * side;
+      const int upper =
+          a.Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+      const int lower = a.Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
+                              {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
+      a.Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
+    }
+    // Front head markers 9 cm ahead of the joint, back ones 5 cm behind: the centroid is 2 cm
+    // forward, a margin like the studio bodies' (9-14 mm) and CMU's (24-41 mm).
+    a.Add("Head", chest, V(0, 0, 1.62),
+          {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0.07, -0.05, 1.72), V(-0.07, -0.05, 1.72)});
+    for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+      TreeGeometry g = a.Geometry(world);
+      g.size_m = 1.8;  // fingertip to fingertip
+      const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+      ExpectNames(a, m);
+      EXPECT_EQ(m.root, hips);
+    }
+  }
+}
+
 // A star of limbs is no humanoid when a sixth limb hangs from the trunk: more children than the
 // trunk's chain has branches.
 TEST(CalibratorTemplate, SixLimbsOnOneTrunkAreNotAHumanoid) {

@@ -3,6 +3,7 @@
 // facing are not the template's.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <map>
 
 #include "calibrator/template_matching.h"
@@ -101,6 +102,20 @@ TEST(CalibratorTemplate, OneTrunkBoneIsACoarserHumanoid) {
   }
 }
 
+// The match of an upper body in `world`; its size is taken fingertip to fingertip (1.8 m), as an
+// actor without legs has no standing height.
+TemplateMatch MatchUpperBody(const Actor& a, const Eigen::Quaterniond& world) {
+  TreeGeometry g = a.Geometry(world);
+  g.size_m = 1.8;
+  return MatchHumanoidTemplate(a.names().size(), g);
+}
+
+std::string NamesText(const TemplateMatch& m) {
+  std::string names;
+  for (const auto& n : m.names) names += n + " ";
+  return names;
+}
+
 // An upper body (no pelvis, no legs): the trunk is the Chest and the root, the head its child.
 TEST(CalibratorTemplate, UpperBodyIsRootedAtTheChest) {
   Actor a;
@@ -115,16 +130,35 @@ TEST(CalibratorTemplate, UpperBodyIsRootedAtTheChest) {
   }
   a.Add("Head", chest, V(0, 0, 1.52), {V(0.07, 0.05, 1.65), V(-0.07, 0.05, 1.65)});
   for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
-    TreeGeometry g = a.Geometry(world);
-    g.size_m = 1.8;  // fingertip to fingertip
-    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+    const TemplateMatch m = MatchUpperBody(a, world);
     ASSERT_TRUE(m.matched);
-    std::string names;
-    for (const auto& n : m.names) names += n + " ";
+    const std::string names = NamesText(m);
     EXPECT_EQ(m.names[chest], "Chest") << names;
     EXPECT_EQ(m.names.back(), "Head") << names;
     EXPECT_EQ(m.root, chest) << names;
   }
+}
+
+// An upper body with its pelvis and no legs in `a`: the Hips, the Chest, both arms (the side
+// `first_side` added first: -1 left) and the Head with `head_markers`; returns the three trunk
+// bones' indices (hips, chest, head).
+std::array<int, 3> AddUpperBodyWithPelvis(Actor* a, double first_side,
+                                          const std::vector<V>& head_markers) {
+  const int hips = a->Add("Hips", -1, V::Zero(),
+                          {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                           V(-0.08, -0.08, 1.02)});
+  const int chest = a->Add("Chest", hips, V(0, 0, 1.3),
+                           {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
+  for (const double side : {first_side, -first_side}) {
+    const std::string s = side < 0 ? "Left" : "Right";
+    const double sx = 0.2 * side;
+    const int upper = a->Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+    const int lower = a->Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
+                             {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
+    a->Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
+  }
+  const int head = a->Add("Head", chest, V(0, 0, 1.62), head_markers);
+  return {hips, chest, head};
 }
 
 // An upper body with its pelvis (no legs): the trunk is a chain pelvis - chest - head whose two
@@ -135,29 +169,13 @@ TEST(CalibratorTemplate, UpperBodyIsRootedAtTheChest) {
 // apart, in any world.
 TEST(CalibratorTemplate, UpperBodyWithPelvisIsRootedAtThePelvis) {
   Actor a;
-  const int hips = a.Add("Hips", -1, V::Zero(),
-                         {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
-                          V(-0.08, -0.08, 1.02)});
-  const int chest = a.Add("Chest", hips, V(0, 0, 1.3),
-                          {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
-  for (const double side : {-1.0, 1.0}) {
-    const std::string s = side < 0 ? "Left" : "Right";
-    const double sx = 0.2 * side;
-    const int upper = a.Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
-    const int lower = a.Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
-                            {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
-    a.Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
-  }
-  const int head = a.Add("Head", chest, V(0, 0, 1.62),
-                         {V(0.07, 0.08, 1.7), V(-0.07, 0.08, 1.7), V(0.07, -0.09, 1.72),
-                          V(-0.07, -0.09, 1.72)});
+  const auto [hips, chest, head] =
+      AddUpperBodyWithPelvis(&a, -1, {V(0.07, 0.08, 1.7), V(-0.07, 0.08, 1.7),
+                                      V(0.07, -0.09, 1.72), V(-0.07, -0.09, 1.72)});
   for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
-    TreeGeometry g = a.Geometry(world);
-    g.size_m = 1.8;  // fingertip to fingertip
-    const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+    const TemplateMatch m = MatchUpperBody(a, world);
     ASSERT_TRUE(m.matched);
-    std::string names;
-    for (const auto& n : m.names) names += n + " ";
+    const std::string names = NamesText(m);
     EXPECT_EQ(m.names[hips], "Hips") << names;
     EXPECT_EQ(m.names[chest], "Chest") << names;
     EXPECT_EQ(m.names[head], "Head") << names;
@@ -171,28 +189,13 @@ TEST(CalibratorTemplate, UpperBodyWithPelvisIsRootedAtThePelvis) {
 TEST(CalibratorTemplate, UpperBodyTakesItsFacingFromTheHead) {
   for (const double first : {-1.0, 1.0}) {
     Actor a;
-    const int hips = a.Add("Hips", -1, V::Zero(),
-                           {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
-                            V(-0.08, -0.08, 1.02)});
-    const int chest = a.Add("Chest", hips, V(0, 0, 1.3),
-                            {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
-    for (const double side : {first, -first}) {
-      const std::string s = side < 0 ? "Left" : "Right";
-      const double sx = 0.2 * side;
-      const int upper =
-          a.Add(s + "UpperArm", chest, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
-      const int lower = a.Add(s + "LowerArm", upper, V(2.4 * sx, 0, 1.45),
-                              {V(3.1 * sx, 0, 1.47), V(3.2 * sx, 0.03, 1.45)});
-      a.Add(s + "Hand", lower, V(3.75 * sx, 0, 1.45), {V(4.2 * sx, 0, 1.45)});
-    }
     // Front head markers 9 cm ahead of the joint, back ones 5 cm behind: the centroid is 2 cm
     // forward, a margin like the studio bodies' (9-14 mm) and CMU's (24-41 mm).
-    a.Add("Head", chest, V(0, 0, 1.62),
-          {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0.07, -0.05, 1.72), V(-0.07, -0.05, 1.72)});
+    const int hips =
+        AddUpperBodyWithPelvis(&a, first, {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7),
+                                           V(0.07, -0.05, 1.72), V(-0.07, -0.05, 1.72)})[0];
     for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
-      TreeGeometry g = a.Geometry(world);
-      g.size_m = 1.8;  // fingertip to fingertip
-      const TemplateMatch m = MatchHumanoidTemplate(a.names().size(), g);
+      const TemplateMatch m = MatchUpperBody(a, world);
       ExpectNames(a, m);
       EXPECT_EQ(m.root, hips);
     }

@@ -651,8 +651,9 @@ TEST(CalibratorRealPlugInGait, DISABLED_Cmu0101HipsWhereTheFunctionalTrialsAre) 
 // still frames, which fix a centre less well (the left one moved 40 mm along its axis), though the
 // solve leaves out the frames near the joint's rest pose in either half (rest_range_fraction).
 // Every frame weighted by how well the waist keeps its shape in it (1 / (1 + (fit / typical)^2),
-// typical the median fit) puts them 1-5 mm higher, not lower (BENCHMARKS.md): the halves differ
-// by which frames they keep, not by the waist's shape in them.
+// typical the median fit) puts them 1-5 mm higher, not lower, and with every frame kept in each
+// solve (rest_range_fraction 0) the split is the same, -18 and -50 mm (BENCHMARKS.md): the halves
+// differ by what each alone determines, not by the waist's shape in their frames.
 TEST(CalibratorRealLabelled, Cmu0101HipsAreLowerWhereTheWaistKeepsItsShape) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);

@@ -74,6 +74,11 @@ class TrackJoiner {
   // ranges it kept in the rest of the take, its rigid partner too; a marker of another place
   // leaves them alone.
   double UnexplainedRangeDisagreement(int a, int b, const Evidence& e) const;
+  // Whether another track seen together with `x` sits, over x's frames, at the distances from the
+  // rigid partners in `e` that `y` keeps, as closely as x does (error `error`): then those
+  // partners cannot tell which of the two markers y is (a wrist pair, equally far from a
+  // shoulder that held still beside the arm), and the join waits for other evidence.
+  bool RivalFitsAsWell(int x, int y, const Evidence& e, double error) const;
   // Whether evidence `e` is enough to join a and b in a rigidity round.
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
@@ -330,6 +335,62 @@ double TrackJoiner::UnexplainedRangeDisagreement(int a, int b, const Evidence& e
   return ranges ? double(unexplained) / ranges : 0;
 }
 
+bool TrackJoiner::RivalFitsAsWell(int x, int y, const Evidence& e, double error) const {
+  if (e.kept() == 0) return false;
+  // x's seen frames, at most about kFrames of them evenly spread.
+  constexpr int kFrames = 240;
+  int seen = 0;
+  for (int m : members_[x])
+    for (const auto& p : fragments_[m].positions) seen += IsPresent(p);
+  const int stride = std::max(1, seen / kFrames);
+  struct Rival {
+    int track;
+    PairStats to_partner[Evidence::kKept];
+  };
+  std::vector<Rival> rivals;
+  int n = 0;
+  for (int m : members_[x]) {
+    const Fragment& fr = fragments_[m];
+    for (int f = fr.start; f <= fr.end(); ++f) {
+      const Eigen::Vector3d& px = fr.positions[f - fr.start];
+      if (!IsPresent(px) || n++ % stride != 0) continue;
+      for (int i : at_frame_[f]) {
+        const int c = owner_[i];
+        if (c == x || c == y) continue;
+        auto it = std::find_if(rivals.begin(), rivals.end(), [&](const Rival& r) {
+          return r.track == c;
+        });
+        if (it == rivals.end()) it = rivals.insert(rivals.end(), Rival{c, {}});
+        const Eigen::Vector3d& pc = fragments_[i].positions[f - fragments_[i].start];
+        for (int k = 0; k < e.kept(); ++k) {
+          const Eigen::Vector3d q = PositionAt(e.supporters[k], f);
+          if (IsPresent(q)) it->to_partner[k].Add((pc - q).norm());
+        }
+      }
+    }
+  }
+  const int min_samples = std::max(3, o_.min_overlap_frames / stride);
+  for (const Rival& r : rivals) {
+    double sum = 0;
+    bool fits = true;
+    for (int k = 0; k < e.kept() && fits; ++k) {
+      const PairStats& c = r.to_partner[k];
+      const PairStats& sy = S(y, e.supporters[k]);
+      if (c.n < min_samples || c.stddev() >= o_.rigid_distance_std_m) {
+        fits = false;
+        break;
+      }
+      const double tolerance =
+          std::min(o_.join_tolerance_m, std::max(0.002, 3 * std::max(c.stddev(), sy.stddev())));
+      const double diff = std::abs(c.mean() - sy.mean());
+      fits = diff < tolerance;
+      sum += diff;
+    }
+    if (fits && sum / e.kept() < error * o_.ambiguity_ratio + o_.ambiguity_margin_m) return true;
+  }
+  return false;
+}
+
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
@@ -373,10 +434,11 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   });
   std::vector<char> touched(k, 0);
   // A join is ambiguous when another marker (a track seen together with one side) fits the other
-  // side nearly as well: markers close together on one bone sit at nearly the same distances
-  // from every partner, and then the best of two fits is no evidence. Only such a rival blocks a
-  // join: a track's other candidates that could be the same marker at other times (its later
-  // fragments) are none.
+  // side nearly as well (as a candidate of its own; with `wait_for_rivals_over_frames` also over
+  // the frames of that side, a candidate or not): markers close together on one bone sit at
+  // nearly the same distances from every partner, and then the best of two fits is no evidence.
+  // Only such a rival blocks a join: a track's other candidates that could be the same marker at
+  // other times (its later fragments) are none.
   std::vector<std::vector<int>> of_track(k);
   for (int i = 0; i < static_cast<int>(candidates.size()); ++i) {
     of_track[candidates[i].a].push_back(i);
@@ -401,6 +463,10 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   for (const Join& j : candidates) {
     if (touched[j.a] || touched[j.b]) continue;
     if (ambiguous(j)) continue;
+    if (o_.wait_for_rivals_over_frames) {
+      const Evidence e = Agreement(j.a, j.b);
+      if (RivalFitsAsWell(j.a, j.b, e, e.error) || RivalFitsAsWell(j.b, j.a, e, e.error)) continue;
+    }
     touched[j.a] = touched[j.b] = 1;
     DropSharedSamples(j.a, j.b, Agreement(j.a, j.b));
     Merge(j.a, j.b);

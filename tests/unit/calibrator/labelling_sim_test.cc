@@ -324,6 +324,36 @@ TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
   EXPECT_EQ(s.ghost_tracks, 0);
 }
 
+// full41 seed 4: pieces of the left wrist pair had been joined onto each other's tracks by two or
+// three "rigid" partners far away (LSHO at 0.46 m, LKNE at 0.95 m, which held still beside the
+// arm for a while), the two wrist markers being equally far from them: 43 tracks for 41, purity
+// 0.99301, 876 LWRB samples on LWRA's track. With a join waiting while another track seen with
+// one side fits the partners' distances of the other side as well over that side's frames
+// (`wait_for_rivals_over_frames`, off by default: see its comment): 41 tracks, purity 0.99857
+// (not yet the 0.999 of the sets below).
+TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkersApart) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = 4;
+  o.marker_set = "full41";
+  o.seconds = 20;
+  o.marker_noise_m = 0.0005;
+  o.ghost_rate = 0.05;
+  o.occlusion = 0.2;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  MarkerLabellingOptions options;
+  options.wait_for_rivals_over_frames = true;
+  MarkerLabellingSummary summary;
+  const LabellingScore s = Label(scenario.value(), options, &summary);
+  std::printf("full41 seed 4: %d tracks, %d split markers, purity %.5f, most foreign samples "
+              "%d\n%s",
+              s.tracks, s.split_markers, s.purity, s.most_foreign_samples, s.diagnosis.c_str());
+  EXPECT_EQ(s.split_markers, 0);
+  EXPECT_EQ(s.tracks, 41);
+  EXPECT_GT(s.purity, 0.998);
+}
+
 std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
   std::string name = info.param.markers + "_" + std::to_string(info.param.seed);
   std::replace(name.begin(), name.end(), '-', '_');

@@ -397,7 +397,14 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // ambiguity ratio) and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece
 // (687-718) went onto RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD
 // (2034-2149) onto RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges
-// disagreeing. Kept, disabled, as the open requirement of skeleton calibration; run with
+// disagreeing. Traced further (12:30): that LFHD piece was first joined to a 22-frame RUPA piece
+// on evidence gathered at the start of the round, of which one of its two partners (C7, T10)
+// contradicted by the time the join was made; the RWRA piece's one partner is RBAC, 0.56 m away
+// on the back, which held still beside the arm; seed 4's LWRA piece went onto LWRB by LSHO and
+// LKNE, 0.46 and 0.95 m away, equally far from both wrist markers, while LWRB's own track seen in
+// those frames was no candidate (`wait_for_rivals_over_frames` fixes that one, see
+// CalibratorLabellingWristPair and BENCHMARKS.md). Kept, disabled, as the open requirement of
+// skeleton calibration; run with
 // --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},

@@ -356,7 +356,9 @@ bool TrackJoiner::RivalFitsAsWell(int x, int y, const Evidence& e, double error)
       if (!IsPresent(px) || n++ % stride != 0) continue;
       for (int i : at_frame_[f]) {
         const int c = owner_[i];
-        if (c == x || c == y) continue;
+        // A track seen together with y is another marker than y's, so it cannot be the marker
+        // y is (a torso marker at the same distance from the one partner as y, by chance).
+        if (c == x || c == y || !Disjoint(c, y)) continue;
         auto it = std::find_if(rivals.begin(), rivals.end(), [&](const Rival& r) {
           return r.track == c;
         });

@@ -83,12 +83,14 @@ struct MarkerLabellingOptions {
   double ambiguity_margin_m = 0.001;
   // Also refuse a join while a track seen together with one side, whether a candidate or not,
   // sits over that side's frames at the other side's distances from the join's rigid partners
-  // about as well (a wrist pair equally far from a shoulder that held still beside the arm).
-  // Off: measured on the studio's full41 seed 4 43 -> 41 tracks, purity 0.99301 -> 0.99857,
-  // the demo take 43 -> 42, random seed 6 56 -> 55 and 0.98469 -> 0.98644, but upper seed 3
-  // 0.99755 -> 0.99695 and CMU 85_12 with limb dropouts 65 -> 68 tracks, 0.99806 -> 0.99633
-  // (pieces refused here were joined wrongly later); the met sets and the real recordings alike.
-  bool wait_for_rivals_over_frames = false;
+  // about as well (a wrist pair equally far from a shoulder that held still beside the arm); a
+  // track seen together with the other side too is no such rival (it is another marker than
+  // that side's). Measured against off: the studio's full41 seed 4 43 -> 41 tracks, purity
+  // 0.99301 -> 0.99857; the demo take 43 -> 42; random seed 6 56 -> 57, 0.98469 -> 0.98842; the
+  // met sets, seed 1, upper seed 3 and the CMU recordings unchanged; CMU 85_12 with added
+  // dropouts 53 -> 54 and with limb dropouts 65 -> 67 tracks at the same purity (joins by one
+  // partner that a foot's or the torso's other marker at that partner's distance holds back).
+  bool wait_for_rivals_over_frames = true;
   // Frames two tracks may share and still be joined by rigid partners (at least
   // `min_join_support` of them): a ghost that follows a marker for a few frames hands its track
   // over to the marker, so the track starts beside the marker's own (the studio's ghosts live up

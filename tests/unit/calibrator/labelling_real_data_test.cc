@@ -207,7 +207,15 @@ void ExpectRejoined(double start_per_frame, int max_frames, int limb_dropouts) {
 // 0.9922). The CMU markers are far less rigid under this fast motion than the studio's: within
 // 2 s the distance between two pelvis markers varies by up to 15 mm (std), so the 6 mm rigidity
 // test finds no partner for a long track and the joins lack evidence; what is refused stays
-// split. Run with --gtest_also_run_disabled_tests.
+// split. A join waiting for a rival seen in one side's frames (`wait_for_rivals_over_frames`, on
+// since 2026-12-15): 54 and 67 tracks at the same purities, 0.99882 and 0.99806, traced against
+// the file's labels: every join it holds back is right (one partner, with a foot's or the
+// torso's other marker at that partner's distance: LMT5 by LTOE, T10 by C7); the purity it cost
+// before (68 tracks, 0.99633) was no new wrong join but a right RTHI piece added to a track that
+// one wrong join (RTHI onto LTOE, made either way) had mixed, turning its majority; and C7, STRN
+// and RKNE stayed split while their rival was a track seen with the other side as well, which is
+// another marker than that side's and now no rival. T10 and LTOE still wait (limb dropouts).
+// Run with --gtest_also_run_disabled_tests.
 TEST(CalibratorLabellingRealData, DISABLED_RejoinsMarkersThroughAddedDropouts) {
   ExpectRejoined(0.002, 40, 0);
 }

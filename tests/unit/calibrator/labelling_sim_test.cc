@@ -304,7 +304,9 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
 // there: the tracker coasting on the heel took it up (44 frames of LKNE on the RHEE track, and
 // the calibrated skeleton left the heel out); and a single partner, the finger, equidistant from
 // both wrist markers joined RWRB's last 73 frames onto RWRA. Neither may happen: no track carries
-// more than a few samples of another marker.
+// more than a few samples of another marker. LWRB's first fragment joined a piece of LWRA by three
+// partners equally far from both wrist markers (43 tracks) until such a join waited for the
+// rival seen in its frames (`wait_for_rivals_over_frames`): 42.
 TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
   sim::ScenarioOptions o;
   o.name = "gym";
@@ -322,6 +324,7 @@ TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
   EXPECT_LE(s.most_foreign_samples, 5);
   EXPECT_GT(s.purity, 0.999);
   EXPECT_EQ(s.ghost_tracks, 0);
+  EXPECT_LE(s.tracks, 42);
 }
 
 // full41 seed 4: pieces of the left wrist pair had been joined onto each other's tracks by two or
@@ -329,8 +332,8 @@ TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
 // arm for a while), the two wrist markers being equally far from them: 43 tracks for 41, purity
 // 0.99301, 876 LWRB samples on LWRA's track. With a join waiting while another track seen with
 // one side fits the partners' distances of the other side as well over that side's frames
-// (`wait_for_rivals_over_frames`, off by default: see its comment): 41 tracks, purity 0.99857
-// (not yet the 0.999 of the sets below).
+// (`wait_for_rivals_over_frames`, on by default since 2026-12-15: see its comment): 41 tracks,
+// purity 0.99857 (not yet the 0.999 of the sets below).
 TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkersApart) {
   sim::ScenarioOptions o;
   o.name = "gym";
@@ -342,10 +345,8 @@ TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkers
   o.occlusion = 0.2;
   Result<sim::Scenario> scenario = sim::MakeScenario(o);
   ASSERT_TRUE(scenario.ok()) << scenario.status().message();
-  MarkerLabellingOptions options;
-  options.wait_for_rivals_over_frames = true;
   MarkerLabellingSummary summary;
-  const LabellingScore s = Label(scenario.value(), options, &summary);
+  const LabellingScore s = Label(scenario.value(), {}, &summary);
   std::printf("full41 seed 4: %d tracks, %d split markers, purity %.5f, most foreign samples "
               "%d\n%s",
               s.tracks, s.split_markers, s.purity, s.most_foreign_samples, s.diagnosis.c_str());
@@ -402,8 +403,9 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // contradicted by the time the join was made; the RWRA piece's one partner is RBAC, 0.56 m away
 // on the back, which held still beside the arm; seed 4's LWRA piece went onto LWRB by LSHO and
 // LKNE, 0.46 and 0.95 m away, equally far from both wrist markers, while LWRB's own track seen in
-// those frames was no candidate (`wait_for_rivals_over_frames` fixes that one, see
-// CalibratorLabellingWristPair and BENCHMARKS.md). Kept, disabled, as the open requirement of
+// those frames was no candidate (`wait_for_rivals_over_frames`, now on, fixes that one, see
+// CalibratorLabellingWristPair and BENCHMARKS.md: seed 4 41 tracks, 0.99857; random seed 6 57,
+// 0.98842; seeds 1, 7 and upper 3 unchanged at 45, 42 and 29 tracks). Kept, disabled, as the open requirement of
 // skeleton calibration; run with
 // --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,

@@ -161,6 +161,49 @@ TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
         << "frame " << f;
 }
 
+// A marker X swings on a circle about its one rigid partner P (a knee marker about the knee's),
+// and is lost in frames 500-599, longer than a continuity join bridges. C, fixed beside P at X's
+// distance from it, is seen throughout: over X's first piece it sits at the distance from P that
+// X's second piece keeps, as well as that piece does. But C is seen together with the second
+// piece too, so it is another marker than that piece's and no rival: X is one track.
+TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
+  constexpr int kFrames = 1200;
+  constexpr double kRadius = 0.15;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0, 0.0005);
+  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  std::vector<std::vector<Eigen::Vector3d>> truth(3, std::vector<Eigen::Vector3d>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
+                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    const double swing = 0.8 * std::sin(2 * M_PI * f / 200.0);
+    truth[0][f] = body * Eigen::Vector3d::Zero() + jitter();                       // P
+    truth[1][f] = body * Eigen::Vector3d(kRadius, 0, 0) + jitter();                // C
+    truth[2][f] = body * Eigen::Vector3d(kRadius * std::sin(swing), kRadius * std::cos(swing), 0) +
+                  jitter();                                                        // X
+  }
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  const std::vector<Fragment> fragments = {fragment(0, 0, kFrames - 1),
+                                           fragment(1, 0, kFrames - 1), fragment(2, 0, 499),
+                                           fragment(2, 600, kFrames - 1)};
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  ASSERT_EQ(labelled.marker_count(), 3);
+  int x_track = -1;
+  for (int t = 0; t < 3; ++t)
+    if (labelled.present(t, 0) && (labelled.positions[t][0] - truth[2][0]).norm() < 1e-12)
+      x_track = t;
+  ASSERT_GE(x_track, 0);
+  EXPECT_TRUE(labelled.present(x_track, 700) &&
+              (labelled.positions[x_track][700] - truth[2][700]).norm() < 1e-12);
+}
+
 struct LabellingScore {
   int tracks = 0;
   // Tracks whose majority truth is a ghost, and truth markers that own more than one track.

@@ -161,6 +161,49 @@ TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
         << "frame " << f;
 }
 
+// A marker X swings on a circle about its one rigid partner P (a knee marker about the knee's),
+// and is lost in frames 500-599, longer than a continuity join bridges. C, fixed beside P at X's
+// distance from it, is seen throughout: over X's first piece it sits at the distance from P that
+// X's second piece keeps, as well as that piece does. But C is seen together with the second
+// piece too, so it is another marker than that piece's and no rival: X is one track.
+TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
+  constexpr int kFrames = 1200;
+  constexpr double kRadius = 0.15;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0, 0.0005);
+  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  std::vector<std::vector<Eigen::Vector3d>> truth(3, std::vector<Eigen::Vector3d>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
+                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    const double swing = 0.8 * std::sin(2 * M_PI * f / 200.0);
+    truth[0][f] = body * Eigen::Vector3d::Zero() + jitter();                       // P
+    truth[1][f] = body * Eigen::Vector3d(kRadius, 0, 0) + jitter();                // C
+    truth[2][f] = body * Eigen::Vector3d(kRadius * std::sin(swing), kRadius * std::cos(swing), 0) +
+                  jitter();                                                        // X
+  }
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  const std::vector<Fragment> fragments = {fragment(0, 0, kFrames - 1),
+                                           fragment(1, 0, kFrames - 1), fragment(2, 0, 499),
+                                           fragment(2, 600, kFrames - 1)};
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  ASSERT_EQ(labelled.marker_count(), 3);
+  int x_track = -1;
+  for (int t = 0; t < 3; ++t)
+    if (labelled.present(t, 0) && (labelled.positions[t][0] - truth[2][0]).norm() < 1e-12)
+      x_track = t;
+  ASSERT_GE(x_track, 0);
+  EXPECT_TRUE(labelled.present(x_track, 700) &&
+              (labelled.positions[x_track][700] - truth[2][700]).norm() < 1e-12);
+}
+
 struct LabellingScore {
   int tracks = 0;
   // Tracks whose majority truth is a ghost, and truth markers that own more than one track.
@@ -304,7 +347,9 @@ TEST_P(LabellingGym, OneTrackPerMarkerThroughGhostsAndLimbDropouts) {
 // there: the tracker coasting on the heel took it up (44 frames of LKNE on the RHEE track, and
 // the calibrated skeleton left the heel out); and a single partner, the finger, equidistant from
 // both wrist markers joined RWRB's last 73 frames onto RWRA. Neither may happen: no track carries
-// more than a few samples of another marker.
+// more than a few samples of another marker. LWRB's first fragment joined a piece of LWRA by three
+// partners equally far from both wrist markers (43 tracks) until such a join waited for the
+// rival seen in its frames (`wait_for_rivals_over_frames`): 42.
 TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
   sim::ScenarioOptions o;
   o.name = "gym";
@@ -322,6 +367,35 @@ TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
   EXPECT_LE(s.most_foreign_samples, 5);
   EXPECT_GT(s.purity, 0.999);
   EXPECT_EQ(s.ghost_tracks, 0);
+  EXPECT_LE(s.tracks, 42);
+}
+
+// full41 seed 4: pieces of the left wrist pair had been joined onto each other's tracks by two or
+// three "rigid" partners far away (LSHO at 0.46 m, LKNE at 0.95 m, which held still beside the
+// arm for a while), the two wrist markers being equally far from them: 43 tracks for 41, purity
+// 0.99301, 876 LWRB samples on LWRA's track. With a join waiting while another track seen with
+// one side fits the partners' distances of the other side as well over that side's frames
+// (`wait_for_rivals_over_frames`, on by default since 2026-12-15: see its comment): 41 tracks,
+// purity 0.99857 (not yet the 0.999 of the sets below).
+TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkersApart) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = 4;
+  o.marker_set = "full41";
+  o.seconds = 20;
+  o.marker_noise_m = 0.0005;
+  o.ghost_rate = 0.05;
+  o.occlusion = 0.2;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  MarkerLabellingSummary summary;
+  const LabellingScore s = Label(scenario.value(), {}, &summary);
+  std::printf("full41 seed 4: %d tracks, %d split markers, purity %.5f, most foreign samples "
+              "%d\n%s",
+              s.tracks, s.split_markers, s.purity, s.most_foreign_samples, s.diagnosis.c_str());
+  EXPECT_EQ(s.split_markers, 0);
+  EXPECT_EQ(s.tracks, 41);
+  EXPECT_GT(s.purity, 0.998);
 }
 
 std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
@@ -367,7 +441,15 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // ambiguity ratio) and LWRB stays split at 1658/1766. In upper seed 3, RWRA's 32-frame piece
 // (687-718) went onto RWRB's track, one partner agreeing at 2.6 mm, and a 116-frame piece of LFHD
 // (2034-2149) onto RUPA's first track (0-713), one partner agreeing at 4.9 mm and 4 of 11 ranges
-// disagreeing. Kept, disabled, as the open requirement of skeleton calibration; run with
+// disagreeing. Traced further (12:30): that LFHD piece was first joined to a 22-frame RUPA piece
+// on evidence gathered at the start of the round, of which one of its two partners (C7, T10)
+// contradicted by the time the join was made; the RWRA piece's one partner is RBAC, 0.56 m away
+// on the back, which held still beside the arm; seed 4's LWRA piece went onto LWRB by LSHO and
+// LKNE, 0.46 and 0.95 m away, equally far from both wrist markers, while LWRB's own track seen in
+// those frames was no candidate (`wait_for_rivals_over_frames`, now on, fixes that one, see
+// CalibratorLabellingWristPair and BENCHMARKS.md: seed 4 41 tracks, 0.99857; random seed 6 57,
+// 0.98842; seeds 1, 7 and upper 3 unchanged at 45, 42 and 29 tracks). Kept, disabled, as the open requirement of
+// skeleton calibration; run with
 // --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},

@@ -404,6 +404,43 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
   return out;
 }
 
+int SplitClustersWithoutEvidence(const Eigen::MatrixXd& stddev,
+                                 const std::function<bool(int, int)>& one_marker,
+                                 std::vector<std::vector<int>>* markers_of_bone) {
+  std::vector<std::vector<int>> out;
+  int added = 0;
+  for (const std::vector<int>& bone : *markers_of_bone) {
+    // Connected components of the bone's tracks under "seen together" (finite std).
+    std::vector<int> component(bone.size(), -1);
+    int components = 0;
+    for (size_t start = 0; start < bone.size(); ++start) {
+      if (component[start] >= 0) continue;
+      std::vector<size_t> stack = {start};
+      component[start] = components;
+      while (!stack.empty()) {
+        const size_t i = stack.back();
+        stack.pop_back();
+        for (size_t j = 0; j < bone.size(); ++j)
+          if (component[j] < 0 && (std::isfinite(stddev(bone[i], bone[j])) ||
+                                   (one_marker && one_marker(bone[i], bone[j])))) {
+            component[j] = components;
+            stack.push_back(j);
+          }
+      }
+      ++components;
+    }
+    for (int c = 0; c < components; ++c) {
+      std::vector<int> part;
+      for (size_t i = 0; i < bone.size(); ++i)
+        if (component[i] == c) part.push_back(bone[i]);
+      out.push_back(std::move(part));
+    }
+    added += components - 1;
+  }
+  *markers_of_bone = std::move(out);
+  return added;
+}
+
 namespace {
 
 // Frames (of the evenly spread ones) a marker must be fitted in for its residual to count.

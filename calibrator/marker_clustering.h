@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -114,6 +115,19 @@ Result<MarkerClusters> ClusterMarkers(const DistanceVariation& variation,
 int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
                           std::vector<std::vector<int>>* markers_of_bone,
                           MarkerClusteringSummary* summary);
+
+// A cluster holds its tracks by evidence only where pairs of them were seen together: two pieces
+// of different markers never seen together have no distance variation, and the clustering puts
+// them wherever the embedding's "unknown" happens to land (a foot marker's piece with a head
+// marker's piece). Every cluster is split into the groups its tracks form when joined by the
+// pairs with a finite distance std (seen together often enough), or by `one_marker` (when given:
+// two tracks that are pieces of one marker by other evidence, one continuing the other where it
+// ended); a track rigid with one marker of the group is on it by evidence, a group joined to the
+// rest by no pair is not. Tracks of one marker that are never seen together still stay together
+// when both are seen with a third. Returns the clusters added.
+int SplitClustersWithoutEvidence(const Eigen::MatrixXd& stddev,
+                                 const std::function<bool(int, int)>& one_marker,
+                                 std::vector<std::vector<int>>* markers_of_bone);
 
 // The largest per-marker RMS residual (metres, unbiased for the six degrees of freedom of the
 // fit) of one rigid fit of `markers` on `frames` evenly spread frames; +inf when they define no

@@ -529,6 +529,12 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   Report(progress, context, "finding the skeleton structure", 0.35);
   std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
   MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+  // Tracks never seen with the rest of their cluster are on it by no evidence: apart, unless
+  // one continues another where it ended (pieces of one marker, which MergeSplitTracks joins).
+  auto continues = [&](int a, int b) {
+    return !SeenTogether(seq, a, b) && ContinuesAfterGap(seq, a, b, options.split_track_radius_m);
+  };
+  SplitClustersWithoutEvidence(variation.stddev, continues, &clustered);
   sum.merged_split_tracks =
       MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
   sum.merged_split_tracks +=
@@ -537,8 +543,20 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     // The pieces of a marker split the noise level and the clusters as two markers: cluster the
     // merged tracks afresh.
     variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+    // A two-marker bone whose markers were both lost, at different times: the partner merge
+    // finds the pieces of one once the other's pieces are one track.
+    const int again_by_partner = MergePiecesByPartner(
+        variation, pair_rigid_std, {options.split_track_radius_m}, &out.labelled);
+    if (again_by_partner > 0) {
+      sum.merged_split_tracks += again_by_partner;
+      variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+    }
     MarkerClusteringSummary again;
     Result<MarkerClusters> merged = ClusterMarkers(variation, options.clustering, &again);
+    // The partner merge renumbered the tracks: the clusters of before no longer name them.
+    if (again_by_partner > 0 && (!merged.ok() || merged->bone_count() < 2))
+      return refuse(FailedPrecondition(source + ": the tracks merged by their partner cluster "
+                                       "into fewer than two bones"));
     if (merged.ok() && merged->bone_count() >= 2) {
       sum.clustering = std::move(again);
       clustered = merged->markers_of_bone;

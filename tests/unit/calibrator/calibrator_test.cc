@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <iostream>
 #include <map>
@@ -614,22 +615,25 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met (2026-12-15): refused, "1 of 10 bones join it nowhere" (before the merge of a two-marker
-// bone's pieces by their partner, MergePiecesByPartner: 3 of 10). The labelling gives 31 tracks
-// for 22 markers; the partner merge joins the shin's LeftLowerLeg M13 (0-632, 664-1430) and the
-// thigh's RightUpperLeg M17 (0-930, 971-1439), the merge across bones the head's M9, and 26 tracks
-// are left. The left foot was hidden whole twice: its two markers come back as new tracks with
-// no partner in view on both sides and a shape of one distance, which fits its mirror image
-// (M15 0-607 with M14 0-581, then M15 620-790 with M14 617-759, dropped as too short), and the
-// labelling's tracks from frame 805 on take M14 and M15 in turns (341/167 and 135/363 frames);
-// one track holds LeftFoot M15 and RightFoot M21 (28/24 frames). The bone left out is a
-// LeftFoot M15 piece (0-607) clustered with a Head M8 piece (593-1223): never seen together,
-// they carry no distance evidence either way.
+// Not met (2026-12-15): the tree and every marker's bone are right (was: refused, "1 of 10
+// bones join it nowhere"; before the partner merge 3 of 10), joint RMS 5.97 mm instead of 5:
+// every joint 1.0-1.4 mm but the LeftFoot's, 20.7 mm (length 3.3 % short), whose bone holds 5
+// tracks for its 2 markers. The labelling gives 31 tracks for 22 markers. The partner merge
+// (MergePiecesByPartner) joins the shin's LeftLowerLeg M13 and the thigh's RightUpperLeg M17;
+// the head's two markers were lost at different times (M9 435-1210, M8 593-1223: the two pieces
+// of each are never seen with a partner in view on both sides), and once the merge of split
+// tracks has joined M9's pieces, the partner merge run again joins M8's. A LeftFoot M15 piece
+// (0-607) that the clustering put with a Head M8 piece (593-1223), never seen together (no
+// distance evidence either way), goes apart (SplitClustersWithoutEvidence). Left: the left foot
+// was hidden whole twice, its two markers come back as new tracks (M14/M15 0-581/0-607,
+// M15 620-790, M14/M15 805-1439) whose one distance fits its mirror image, and they stay
+// separate tracks on the one LeftFoot bone.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
   ASSERT_TRUE(c.ok()) << c.status().message();
   const Accuracy a = Measure(gym, c.value());
+  Print(gym, c.value(), a);
   EXPECT_TRUE(a.same_tree);
   EXPECT_LT(a.joint_rms_m, 0.005);
   EXPECT_EQ(a.wrong_bone_markers, 0);
@@ -728,6 +732,30 @@ TEST(CalibratorSplitTracks, PiecesOfATwoMarkerBoneAreMergedByTheirPartner) {
   const Accuracy a = Measure(gym, c.value());
   EXPECT_TRUE(a.same_tree);
   EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+// A cluster keeps a track only by evidence: tracks never seen with any of the rest (a foot
+// marker's piece and a head marker's piece that the clustering put together) go apart, while two
+// pieces of one marker, never seen together but both rigid with a third track, stay.
+TEST(CalibratorSplitTracks, TracksNeverSeenWithTheirClusterGoApart) {
+  const double inf = std::numeric_limits<double>::infinity();
+  // 0, 1, 2: one bone; 3 and 4: pieces of one of its markers (seen with 0 and 1, not with each
+  // other); 5: a piece seen with none of them; 6 and 7: never seen together, nor with anyone.
+  Eigen::MatrixXd s = Eigen::MatrixXd::Constant(8, 8, inf);
+  for (int i = 0; i < 8; ++i) s(i, i) = 0;
+  auto seen = [&](int a, int b, double std_m) { s(a, b) = s(b, a) = std_m; };
+  seen(0, 1, 0.001);
+  seen(0, 2, 0.001);
+  seen(1, 2, 0.001);
+  for (int piece : {3, 4}) {
+    seen(piece, 0, 0.001);
+    seen(piece, 1, 0.001);
+  }
+  seen(5, 6, 0.05);  // seen together, with no cluster in common: no say in where they go
+  std::vector<std::vector<int>> bones = {{0, 1, 2, 3, 4, 5}, {6, 7}};
+  EXPECT_EQ(SplitClustersWithoutEvidence(s, nullptr, &bones), 2);
+  const std::vector<std::vector<int>> expected = {{0, 1, 2, 3, 4}, {5}, {6}, {7}};
+  EXPECT_EQ(bones, expected);
 }
 
 TEST(CalibratorBadInput, TooFewFramesIsAnError) {

@@ -108,6 +108,16 @@ TEST(CalibratorSwapCutting, CutsWhereAFragmentJumpsToAnotherMarkerWithoutAGap) {
     EXPECT_EQ(fragments[i].positions.size(), i < 4 ? size_t{kFrames} : size_t{kSwap});
 }
 
+// The body of the exact-data joining tests at frame f: turning slowly about the vertical while
+// it walks forward.
+Eigen::Isometry3d TurningBody(int f) {
+  Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+  body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
+                                    Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+  return body;
+}
+
 // A thigh of two markers (the thigh marker T and the knee marker K) hangs from a pelvis of four
 // and swings a little, except in frames 500-699 where the hip flexes by 70 degrees for the only
 // time. T's track is lost in 400-419 and 701-719; K is seen throughout. T's middle piece has one
@@ -125,10 +135,7 @@ TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
   auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
   std::vector<std::vector<Eigen::Vector3d>> truth(6, std::vector<Eigen::Vector3d>(kFrames));
   for (int f = 0; f < kFrames; ++f) {
-    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
-    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
-                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    const Eigen::Isometry3d body = TurningBody(f);
     double flex = 0.17 * std::sin(2 * M_PI * f / 150.0);
     if (f >= 500 && f < 700) flex += 1.2 * std::sin(M_PI * (f - 500) / 200.0);
     const Eigen::Matrix3d hip_turn =
@@ -174,10 +181,7 @@ TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
   auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
   std::vector<std::vector<Eigen::Vector3d>> truth(3, std::vector<Eigen::Vector3d>(kFrames));
   for (int f = 0; f < kFrames; ++f) {
-    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
-    body.linear() = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * f / 700.0),
-                                      Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    body.translation() = Eigen::Vector3d(0.0005 * f, 0, 1);
+    const Eigen::Isometry3d body = TurningBody(f);
     const double swing = 0.8 * std::sin(2 * M_PI * f / 200.0);
     truth[0][f] = body * Eigen::Vector3d::Zero() + jitter();                       // P
     truth[1][f] = body * Eigen::Vector3d(kRadius, 0, 0) + jitter();                // C

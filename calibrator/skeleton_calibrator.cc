@@ -153,17 +153,21 @@ void SplitUnattachedBones(const LabelledSequence& seq, const Eigen::MatrixXd& st
                           std::vector<std::vector<int>>* clustered, GrownStructure* grown) {
   const std::vector<int> unattached = grown->unattached;
   for (int b : unattached) {
-    std::vector<int> markers = (*clustered)[b];
-    if (markers.size() < 4) continue;  // the rest must keep a frame of three
-    auto looseness = [&](int m) {
+    const std::vector<int>& bone = (*clustered)[b];
+    if (bone.size() < 4) continue;  // the rest must keep a frame of three
+    // Each marker's looseness is summed over the bone as it stands, before the sort: summed over
+    // the vector being sorted, it changed as the sort moved elements, and an inconsistent
+    // comparator let std::sort run past the vector's end.
+    std::vector<std::pair<double, int>> by_looseness;
+    for (int m : bone) {
       double sum = 0;
-      for (int x : markers)
+      for (int x : bone)
         if (x != m && std::isfinite(stddev(m, x))) sum += stddev(m, x);
-      return sum;
-    };
-    std::sort(markers.begin(), markers.end(),
-              [&](int x, int y) { return looseness(x) > looseness(y); });
-    for (int m : markers) {
+      by_looseness.emplace_back(-sum, m);
+    }
+    std::sort(by_looseness.begin(), by_looseness.end());
+    for (const auto& entry : by_looseness) {
+      const int m = entry.second;
       std::vector<std::vector<int>> trial = *clustered;
       std::erase(trial[b], m);
       trial.push_back({m});

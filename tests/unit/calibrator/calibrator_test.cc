@@ -600,6 +600,21 @@ TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   EXPECT_EQ(a.wrong_bone_markers, 0);
 }
 
+// Full41Seed3's clouds once took the split of a bone that joins the tree nowhere
+// (SplitUnattachedBones) into a sort whose order changed as it sorted: std::sort ran past the
+// vector's end and the heap was corrupted (an abort in some builds, silent in others). Whatever
+// the calibration concludes, it must return: a skeleton, or an error that says what is wrong.
+TEST(CalibratorStudioClouds, Seed3ReturnsASkeletonOrAClearError) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(testing::kGymStudioCases[2]));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  if (c.ok()) {
+    EXPECT_GT(c->skeleton.bone_count(), 1);
+  } else {
+    EXPECT_NE(c.status().message().find("bone"), std::string::npos) << c.status().message();
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Gym, CalibratorStudio, ::testing::ValuesIn(testing::kGymStudioCases),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });

@@ -4,6 +4,7 @@ find_package(Ceres REQUIRED)
 
 add_library(mocap_calibrator STATIC
   fragment_joining.cc
+  fragment_tracking.cc
   frame_assignment.cc
   marker_labelling.cc
   swap_cutting.cc

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "calibrator/fragment_joining.h"
+#include "calibrator/fragment_tracking.h"
 #include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
 #include "calibrator/swap_cutting.h"
@@ -229,12 +230,14 @@ std::string MarkerName(const sim::Scenario& scenario, int marker) {
   return scenario.actors[0].body.skeleton.marker(marker).name;
 }
 
-LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions& options,
-                     MarkerLabellingSummary* summary) {
+// The scenario's clouds with the points of every frame shuffled; truth[f][i] is the marker of
+// point i of frame f (-1: a ghost).
+PointCloudSequence ShuffledClouds(const sim::Scenario& scenario,
+                                  std::vector<std::vector<int>>* truth) {
   PointCloudSequence clouds;
   clouds.source = scenario.name;
   clouds.rate_hz = scenario.rate_hz;
-  std::vector<std::vector<int>> truth(scenario.frame_count);
+  truth->assign(scenario.frame_count, {});
   std::mt19937_64 rng(7);
   for (int f = 0; f < scenario.frame_count; ++f) {
     std::vector<const sim::ObservedPoint*> points;
@@ -243,10 +246,17 @@ LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions
     std::vector<Eigen::Vector3d> cloud;
     for (const sim::ObservedPoint* p : points) {
       cloud.push_back(p->position);
-      truth[f].push_back(p->marker);
+      (*truth)[f].push_back(p->marker);
     }
     clouds.frames.push_back(std::move(cloud));
   }
+  return clouds;
+}
+
+LabellingScore Label(const sim::Scenario& scenario, const MarkerLabellingOptions& options,
+                     MarkerLabellingSummary* summary) {
+  std::vector<std::vector<int>> truth;
+  const PointCloudSequence clouds = ShuffledClouds(scenario, &truth);
   LabellingScore score;
   Result<LabelledSequence> labelled = LabelMarkers(clouds, options, summary);
   EXPECT_TRUE(labelled.ok()) << labelled.status().message();
@@ -452,14 +462,90 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // LKNE, 0.46 and 0.95 m away, equally far from both wrist markers, while LWRB's own track seen in
 // those frames was no candidate (`wait_for_rivals_over_frames`, now on, fixes that one, see
 // CalibratorLabellingWristPair and BENCHMARKS.md: seed 4 41 tracks, 0.99857; random seed 6 57,
-// 0.98842; seeds 1, 7 and upper 3 unchanged at 45, 42 and 29 tracks). Kept, disabled, as the open requirement of
-// skeleton calibration; run with
+// 0.98842; seeds 1, 7 and upper 3 unchanged at 45, 42 and 29 tracks). Traced against the truth
+// (15:00): none of these swaps is in a fragment of pass 1 (PassOneFragments below, met but for
+// random seed 6); each is a join across a phase where the whole body was hidden, seed 4's first
+// by LSHO and LKNE at 0.54 mm onto a 51-frame LWRA piece, before LFRM's track (which tells the
+// two wrist markers apart) was joined across the phase. Counting a join's partners on several
+// bones as one (tried, BENCHMARKS.md) gave seed 4 43 tracks, 0.99916, and upper seed 3 35,
+// 0.98928: not kept. Kept, disabled, as the open requirement of skeleton calibration; run with
 // --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
                                            Case{"full41", 4}, Case{"upper", 3},
                                            Case{"random", 6}),
                          CaseName);
+
+
+// Where the swaps of the studio's takes are made: not in pass 1. The frame-to-frame tracker and
+// the swap cutting leave no fragment that is kept (at least `min_fragment_frames` seen) holding
+// samples of two markers on full41 seeds 1 and 4, upper seed 3, the calibration test's full41
+// seed 3 (no ghosts) and the demo's take; every sample of another marker on a labelled track of
+// those (full41 seed 4's LWRA/LWRB pieces, upper seed 3's RWRA piece on RWRB, seed 3's right arm
+// piece on the left arm's tracks) was put there by the joining (traced 2026-12-15, see
+// BENCHMARKS.md). Random seed 6 is not met: 5 kept fragments hold two markers each, close
+// together (20-45 mm) and taken up across a 2-3 frame gap that the cut does not see.
+struct PassOneCase {
+  const char* name;
+  uint64_t seed;
+  const char* markers;
+  double occlusion, ghosts;
+  // 0: the scenario's default length.
+  double seconds;
+};
+
+class PassOneFragments : public ::testing::TestWithParam<PassOneCase> {};
+
+TEST_P(PassOneFragments, NoKeptFragmentHoldsTwoMarkers) {
+  sim::ScenarioOptions o;
+  o.name = "gym";
+  o.seed = GetParam().seed;
+  o.marker_set = GetParam().markers;
+  o.marker_noise_m = 0.0005;
+  o.ghost_rate = GetParam().ghosts;
+  o.occlusion = GetParam().occlusion;
+  o.seconds = GetParam().seconds;
+  Result<sim::Scenario> scenario = sim::MakeScenario(o);
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  std::vector<std::vector<int>> truth;
+  const PointCloudSequence clouds = ShuffledClouds(scenario.value(), &truth);
+  const MarkerLabellingOptions options;
+  MarkerLabellingSummary summary;
+  std::vector<Fragment> fragments = TrackFragments(clouds, options, &summary);
+  CutAtSwaps(&fragments, clouds.frame_count(), options);
+  int kept = 0, mixed = 0;
+  for (const Fragment& fr : fragments) {
+    std::map<int, int> samples;  // marker -> samples; ghosts (-1) not counted
+    int seen = 0;
+    for (int f = fr.start; f <= fr.end(); ++f) {
+      const Eigen::Vector3d& p = fr.positions[f - fr.start];
+      if (!IsPresent(p)) continue;
+      ++seen;
+      const auto& cloud = clouds.frames[f];
+      for (size_t i = 0; i < cloud.size(); ++i)
+        if (cloud[i] == p && truth[f][i] >= 0) ++samples[truth[f][i]];
+    }
+    if (seen < options.min_fragment_frames) continue;
+    ++kept;
+    if (samples.size() < 2) continue;
+    ++mixed;
+    std::string line = "fragment [" + std::to_string(fr.start) + "-" + std::to_string(fr.end()) + "]:";
+    for (const auto& [marker, n] : samples)
+      line += " " + MarkerName(scenario.value(), marker) + " " + std::to_string(n);
+    ADD_FAILURE() << line;
+  }
+  std::printf("%s: %d kept fragments, %d holding two markers\n", GetParam().name, kept, mixed);
+  EXPECT_GT(kept, scenario->actors[0].marker_count());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Studio, PassOneFragments,
+    ::testing::Values(PassOneCase{"full41_1", 1, "full41", 0.2, 0.05, 20},
+                      PassOneCase{"full41_4", 4, "full41", 0.2, 0.05, 20},
+                      PassOneCase{"upper_3", 3, "upper", 0.2, 0.05, 20},
+                      PassOneCase{"full41_3_no_ghosts", 3, "full41", 0.2, 0.0, 0},
+                      PassOneCase{"demo_take", 7, "full41", 0.1, 0.05, 0}),
+    [](const ::testing::TestParamInfo<PassOneCase>& info) { return std::string(info.param.name); });
 
 }  // namespace
 }  // namespace mocap::calibrator

@@ -37,6 +37,15 @@ constexpr double kCoverPenalty = 0.5;
 // 2-6 per arm and one read the right way at most 0.4.
 constexpr double kHeadToPelvisBeyondArms = 0.55;
 constexpr double kTrunkOrderWeight = kLengthWeight;
+// The trunk's reach (TrunkReachTerm): a one-bone trunk that carries the pelvis's markers has
+// them far from the head's joint, and pays no cost for standing for Spine and Chest too. The
+// farthest marker of the bone the head hangs from, as a fraction of the actor's size from the
+// head's joint: a chest alone 0.11-0.19 (studio and pipeline bodies, 2026-12-15), a trunk down to
+// the pelvis about 0.31 (the template's Hips-to-Neck path; CMU 01_01 0.30). From the first bound
+// to the second the cover's cost is paid back in proportion, so that an upper body whose pelvis
+// and chest are one bone is the Hips with the sides from the head, not a Chest without an axis.
+constexpr double kChestReach = 0.20;
+constexpr double kPelvisReach = 0.26;
 
 Eigen::Vector3d Centroid(const std::vector<Eigen::Vector3d>& points) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -113,7 +122,7 @@ class Matcher {
       if (kids.size() > branches.size()) continue;
       const double cover = kCoverPenalty * static_cast<double>(chain.size() - 1);
       std::vector<int> assign;
-      const double s = AssignChildren(u, from, t, via, kids, branches, &assign) - cover;
+      const double s = AssignChildren(u, from, t, via, chain, kids, branches, &assign) - cover;
       if (s > entry.score + 1e-12) {
         entry.score = s;
         entry.kids = kids;
@@ -167,7 +176,7 @@ class Matcher {
 
   // Best injective placement of the children of u (mapped to t) in `branches`; `assign`
   // receives the template bone of each child.
-  double AssignChildren(int u, int from, int t, int via,
+  double AssignChildren(int u, int from, int t, int via, const std::vector<int>& chain,
                         const std::vector<std::pair<int, int>>& kids,
                         const std::vector<std::pair<int, int>>& branches,
                         std::vector<int>* assign) {
@@ -180,6 +189,7 @@ class Matcher {
         tpl_.Subtree(branches[b].second, &nodes);
         value[c][b] = kImpossible;
         for (int tt : nodes) {
+          if (IsLeg(tt) && IsTrunk(branches[b].first) && !HasChild(kids[c].first, u)) continue;
           const double sub = Best(kids[c].first, u, kids[c].second, tt);
           if (sub <= kImpossible / 2) continue;
           const double v =
@@ -202,7 +212,9 @@ class Matcher {
         s = v <= kImpossible / 2 ? kImpossible : s + v;
         placed[c] = where[c][perm[c]];
       }
-      if (s > kImpossible / 2) s += TrunkOrderTerm(from, kids, placed);
+      if (s > kImpossible / 2 && !LegsBelowArms(kids, placed)) s = kImpossible;
+      if (s > kImpossible / 2)
+        s += TrunkOrderTerm(from, kids, placed) + TrunkReachTerm(u, chain, kids, placed);
       if (s > best + 1e-12) {
         best = s;
         assign->assign(kids.size(), -1);
@@ -241,6 +253,58 @@ class Matcher {
       term -= kTrunkOrderWeight * r * r;
     }
     return term;
+  }
+  // A leg hangs from the trunk below the arms: where a leg and an arm or the head hang from one
+  // trunk bone, the leg's joint lies at least kChestReach of the actor's size from each of theirs
+  // (the hips are about 0.3 of the body's height from the neck and 0.25 from the shoulders, the
+  // shoulders 0.1-0.15 from the neck), so that a second piece of the head is never an arm that
+  // sends the real arms to the legs, and never a thigh itself.
+  bool LegsBelowArms(const std::vector<std::pair<int, int>>& kids,
+                     const std::vector<int>& placed) const {
+    const double apart = kChestReach * g_.size_m;
+    for (size_t c = 0; c < kids.size(); ++c) {
+      if (!IsLeg(placed[c])) continue;
+      for (size_t o = 0; o < kids.size(); ++o)
+        if ((IsArm(placed[o]) || IsHead(placed[o])) &&
+            (g_.joint_at_rest[kids[c].second] - g_.joint_at_rest[kids[o].second]).norm() < apart)
+          return false;
+    }
+    return true;
+  }
+
+  // The cover's cost paid back where the trunk bone u, standing for Hips, Spine and Chest, reaches
+  // from the head's joint down to the pelvis (kChestReach, kPelvisReach). Zero where no head
+  // hangs from u, u has no markers or stands for one bone.
+  double TrunkReachTerm(int u, const std::vector<int>& chain,
+                        const std::vector<std::pair<int, int>>& kids,
+                        const std::vector<int>& placed) const {
+    if (chain.size() < 2 || model::kHumanoidTemplate[chain.front()].name != "Hips" ||
+        g_.markers_at_rest[u].empty() || g_.size_m <= 0)
+      return 0;
+    int head = -1;
+    for (size_t c = 0; c < kids.size(); ++c)
+      if (IsHead(placed[c])) head = kids[c].second;
+    if (head < 0) return 0;
+    double reach = 0;
+    for (const auto& m : g_.markers_at_rest[u])
+      reach = std::max(reach, (m - g_.joint_at_rest[head]).norm());
+    const double evidence =
+        std::clamp((reach / g_.size_m - kChestReach) / (kPelvisReach - kChestReach), 0.0, 1.0);
+    return evidence * kCoverPenalty * static_cast<double>(chain.size() - 1);
+  }
+  bool HasChild(int u, int from) const {
+    for (const auto& [v, j] : adjacency_[u])
+      if (v != from) return true;
+    return false;
+  }
+  static bool IsHead(int t) {
+    const std::string_view name = model::kHumanoidTemplate[t].name;
+    return name == "Neck" || name == "Head";
+  }
+  static bool IsLeg(int t) {
+    const std::string_view name = model::kHumanoidTemplate[t].name;
+    return name.ends_with("UpperLeg") || name.ends_with("LowerLeg") || name.ends_with("Foot") ||
+           name.ends_with("Toes");
   }
   static bool IsArm(int t) {
     const std::string_view name = model::kHumanoidTemplate[t].name;
@@ -310,6 +374,130 @@ Eigen::Vector3d HeadForward(const TreeGeometry& g, const std::vector<std::string
   return Eigen::Vector3d::Zero();
 }
 
+// The facing of a body without a pelvis (no Hips), from its shoulders and head: `left` from the
+// right shoulder's joint on the trunk to the left's (as named), `up` from the shoulders'
+// midpoint to the head's joint across it, and two cues of forward = left x up. The elbows: each
+// forearm's deviation from its upper arm's line along forward (an elbow flexes forward, whatever
+// the arm's pose; sin of the angle). The head: its markers' centroid forward of the plane through
+// the shoulders and the head's joint (the face is forward of the neck), metres.
+struct ShoulderFrame {
+  bool valid = false;
+  Eigen::Vector3d up = Eigen::Vector3d::Zero(), forward = Eigen::Vector3d::Zero();
+  std::vector<double> elbow_flex;  // per arm with an elbow and a forearm tip
+  double head_forward = 0;
+};
+
+ShoulderFrame FacingFromShoulders(const TreeGeometry& g, const std::vector<std::string>& names) {
+  ShoulderFrame out;
+  auto is_trunk = [&](int b) {
+    return names[b] == "Hips" || names[b] == "Spine" || names[b] == "Chest";
+  };
+  auto joint_between = [&](int x, auto&& pred) {  // (joint, other bone) of x's joint to pred
+    for (size_t j = 0; j < g.joints.size(); ++j) {
+      const auto [a, b] = g.joints[j];
+      const int other = a == x ? b : (b == x ? a : -1);
+      if (other >= 0 && pred(other)) return std::pair(static_cast<int>(j), other);
+    }
+    return std::pair(-1, -1);
+  };
+  Eigen::Vector3d shoulder[2];
+  int upper[2] = {-1, -1}, head = -1;
+  Eigen::Vector3d head_joint = Eigen::Vector3d::Zero();
+  for (int s = 0; s < 2; ++s) {
+    const std::string side = s == 0 ? "Left" : "Right";
+    for (size_t b = 0; b < names.size(); ++b)
+      if (names[b] == side + "UpperArm") upper[s] = static_cast<int>(b);
+    int first = -1;  // the arm's first bone, on the trunk
+    for (size_t b = 0; b < names.size() && first < 0; ++b)
+      if (names[b] == side + "Shoulder" || names[b] == side + "UpperArm") {
+        const auto [j, trunk] = joint_between(static_cast<int>(b), is_trunk);
+        if (j >= 0) {
+          first = static_cast<int>(b);
+          shoulder[s] = g.joint_at_rest[j];
+        }
+      }
+    if (first < 0) return out;
+  }
+  for (size_t b = 0; b < names.size() && head < 0; ++b)
+    if ((names[b] == "Head" || names[b] == "Neck") && !g.markers_at_rest[b].empty()) {
+      const auto [j, trunk] = joint_between(static_cast<int>(b), is_trunk);
+      if (j >= 0) {
+        head = static_cast<int>(b);
+        head_joint = g.joint_at_rest[j];
+      }
+    }
+  if (head < 0) return out;
+  const Eigen::Vector3d left = (shoulder[0] - shoulder[1]).normalized();
+  Eigen::Vector3d up = head_joint - 0.5 * (shoulder[0] + shoulder[1]);
+  up -= up.dot(left) * left;
+  if (up.norm() < 0.02 || (shoulder[0] - shoulder[1]).norm() < 0.05) return out;
+  out.valid = true;
+  out.up = up.normalized();
+  out.forward = left.cross(out.up);
+  out.head_forward = (Centroid(g.markers_at_rest[head]) - head_joint).dot(out.forward);
+  for (int s = 0; s < 2; ++s) {
+    if (upper[s] < 0) continue;
+    const auto [elbow, lower] =
+        joint_between(upper[s], [&](int b) { return names[b].ends_with("LowerArm"); });
+    if (elbow < 0) continue;
+    const auto [wrist, hand] =
+        joint_between(lower, [&](int b) { return names[b].ends_with("Hand"); });
+    if (wrist < 0 && g.markers_at_rest[lower].empty()) continue;
+    const Eigen::Vector3d tip =
+        wrist >= 0 ? g.joint_at_rest[wrist] : Centroid(g.markers_at_rest[lower]);
+    const Eigen::Vector3d u = (g.joint_at_rest[elbow] - shoulder[s]).normalized();
+    const Eigen::Vector3d f = (tip - g.joint_at_rest[elbow]).normalized();
+    out.elbow_flex.push_back((f - f.dot(u) * u).dot(out.forward));
+  }
+  return out;
+}
+
+// Cues that tell the facing without a pelvis (FacingFromShoulders), measured 2026-12-15 on
+// bodies whose sides are known (the studio's and the pipeline's bodies, CMU 85_12 and 01_01),
+// positive where they agree. The elbows at rest: the studio's and the pipeline's T-poses hold
+// them straight (-5 to +2 degrees, no cue); CMU 85_12 bends them 60 and 54 degrees forward, 01_01
+// 14 and 13; an arm counts when bent 10 degrees or more, and the arms that count must agree. The
+// head: +2.3 to +6.8 mm on the studio bodies, +7.1 to +8.5 on the pipeline's (whose head markers
+// lie at random), CMU 85_12 +21 and 01_01 +7 mm; used where no elbow is bent, from 2 mm.
+constexpr double kMinElbowFlex = 0.17;  // sin(10 degrees)
+constexpr double kMinHeadForwardOfShoulders = 0.002;
+
+// The sides from the shoulders' frame (a body without a pelvis, or one whose feet and head across
+// the Hips' up give nothing): the elbows first, else the head; each limb pair then checked
+// against left = up x forward. Returns false (and says so) where neither cue holds.
+bool FixHandednessFromShoulders(const TreeGeometry& g, std::vector<std::string>* names,
+                                std::vector<std::string>* notes) {
+  const ShoulderFrame f = FacingFromShoulders(g, *names);
+  if (!f.valid) {
+    notes->push_back(
+        "left/right: no two shoulders with a head between them to tell the facing direction; "
+        "sides kept as matched");
+    return false;
+  }
+  int forward = 0, backward = 0;
+  for (double flex : f.elbow_flex) {
+    if (flex >= kMinElbowFlex) ++forward;
+    if (flex <= -kMinElbowFlex) ++backward;
+  }
+  double sign = 0;
+  if (forward + backward > 0 && (forward == 0 || backward == 0)) {
+    sign = backward > 0 ? -1 : 1;
+    notes->push_back("left/right: facing from the elbows, bent forward of the upper arms at rest");
+  } else if (std::abs(f.head_forward) >= kMinHeadForwardOfShoulders) {
+    sign = f.head_forward < 0 ? -1 : 1;
+    notes->push_back("left/right: facing from the head's markers, " +
+                     std::to_string(static_cast<int>(std::lround(std::abs(f.head_forward) * 1000))) +
+                     " mm forward of the plane of the shoulders and the head's joint");
+  } else {
+    notes->push_back(
+        "left/right: elbows straight and the head's markers over its joint: nothing tells the "
+        "facing direction; sides kept as matched");
+    return false;
+  }
+  SwapMirroredLimbs(f.up.cross(sign * f.forward), g, names);
+  return true;
+}
+
 // Swaps Left/Right names where the geometry says the matcher picked the mirror image.
 void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
                    std::vector<std::string>* notes) {
@@ -325,7 +513,7 @@ void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
   for (const char* name : {"Head", "Neck", "Chest", "Spine"})
     if (top < 0) top = find(name);
   if (hips < 0 || top < 0) {
-    notes->push_back("left/right: no Hips-to-head axis; sides kept as matched");
+    FixHandednessFromShoulders(g, names, notes);
     return;
   }
   const Eigen::Vector3d up = (centroid_of(top) - centroid_of(hips)).normalized();
@@ -359,8 +547,9 @@ void FixHandedness(const TreeGeometry& g, std::vector<std::string>* names,
     forward = HeadForward(g, *names, up);
     if (forward.norm() < kMinHeadForward) {
       notes->push_back(
-          "left/right: no feet and no head markers forward of the head's joint to tell the facing "
-          "direction; sides kept as matched");
+          "left/right: no feet and no head markers forward of the head's joint across the Hips' "
+          "up; trying the shoulders");
+      FixHandednessFromShoulders(g, names, notes);
       return;
     }
     notes->push_back("left/right: no feet; facing from the head's markers, " +

@@ -7,7 +7,11 @@
 // distinct branches. A trunk bone may stand for a chain of template trunk bones (Hips, Spine,
 // Chest): a motion that barely bends the spine leaves the pelvis and the chest one rigid body, and
 // the thighs, the head and the upper arms then all hang from it (at a cost, so that a trunk in
-// pieces keeps its pieces). Among the structural matches a soft length term (joint-to-joint distance
+// pieces keeps its pieces), and pays nothing for it where its markers reach from the head's joint
+// down to the pelvis (an upper body whose pelvis and chest are one bone is the Hips, not a Chest).
+// A leg is a chain of a thigh and a shin at least, and where it hangs from the bone that carries
+// the arms or the head its joint lies far from theirs (a piece of the head is never a thigh).
+// Among the structural matches a soft length term (joint-to-joint distance
 // against the template's proportions times the actor's size, taken from the T-pose extent)
 // separates arms from legs and neck from spine, and a trunk-order term tells the pelvis end of the
 // trunk from the head end where the structure leaves both open (an upper body: pelvis - chest -
@@ -18,7 +22,10 @@
 // without feet (an upper body) takes forward from its head instead: the head's markers' centroid
 // lies forward of the head's joint (the neck is behind the face; 9-41 mm on the studio bodies and
 // CMU takes), used only when the feet give no direction and above 5 mm, else the sides are kept as
-// matched (a note says which). Nothing is assumed about the world's up axis or the actor's facing.
+// matched (a note says which). A body without a pelvis (rooted at its chest) takes up from the
+// shoulders' midpoint to the head's joint and forward from the elbows bent at rest (they flex
+// forward) or, with straight arms, from the head's markers forward of the plane of the shoulders
+// and the head's joint. Nothing is assumed about the world's up axis or the actor's facing.
 //
 // A structure without a branching bone, or one that does not fit the template, keeps generic
 // names (`bone_<n>`) with the most central bone as the root.

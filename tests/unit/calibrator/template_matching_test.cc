@@ -202,6 +202,122 @@ TEST(CalibratorTemplate, UpperBodyTakesItsFacingFromTheHead) {
   }
 }
 
+// Both arms on `trunk`, straight in a T-pose or with the elbows bent `flex` radians forward (+y),
+// the side `first_side` added first (-1 left).
+void AddArms(Actor* a, int trunk, double first_side, double flex = 0) {
+  for (const double side : {first_side, -first_side}) {
+    const std::string s = side < 0 ? "Left" : "Right";
+    const double sx = 0.2 * side;
+    const V elbow(2.4 * sx, 0, 1.45);
+    // The forearm (0.27 m) and the hand turn forward about the vertical by `flex`.
+    const V along = V(side * std::cos(flex), std::sin(flex), 0);
+    const V across = V(-side * std::sin(flex), std::cos(flex), 0);
+    const int upper = a->Add(s + "UpperArm", trunk, V(sx, 0, 1.45), {V(sx + 0.15 * side, 0, 1.47)});
+    const int lower = a->Add(s + "LowerArm", upper, elbow,
+                             {elbow + 0.14 * along + V(0, 0, 0.02),
+                              elbow + 0.16 * along + 0.03 * across});
+    a->Add(s + "Hand", lower, elbow + 0.27 * along, {elbow + 0.36 * along});
+  }
+}
+
+// A trunk the motion never bent, so the pelvis and the chest are one bone, with the head and both
+// arms on it and no legs: it is the Hips standing for Spine and Chest (its markers reach from the
+// head's joint down to the pelvis, 0.35 of the actor's size, where a chest alone reaches 0.13),
+// and the sides come from the head's markers forward of its joint across the Hips' up. Named
+// Chest (the cheaper root without the reach), the body had no pelvis-to-head axis and kept its
+// sides as matched.
+TEST(CalibratorTemplate, OneTrunkBoneWithoutLegsIsTheHips) {
+  for (const double first : {-1.0, 1.0}) {
+    Actor a;
+    const int trunk = a.Add("Hips", -1, V::Zero(),
+                            {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                             V(-0.08, -0.08, 1.02), V(0, 0.1, 1.35), V(0, -0.1, 1.4),
+                             V(0.03, 0.09, 1.5)});
+    AddArms(&a, trunk, first);
+    a.Add("Head", trunk, V(0, 0, 1.62),
+          {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0.0, -0.05, 1.72)});
+    for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+      const TemplateMatch m = MatchUpperBody(a, world);
+      ExpectNames(a, m);
+      EXPECT_EQ(m.root, trunk);
+      EXPECT_EQ(m.covers[trunk], (std::vector<std::string>{"Spine", "Chest"}));
+    }
+  }
+}
+
+// The head hidden whole comes back as new tracks, and a second piece of the head (three markers,
+// a leaf on the trunk beside the head's joint) hangs from the one-bone trunk. The template has
+// one head, the only free branches are the legs, and the piece was named LeftUpperLeg. A leg
+// needs a shin below its thigh and a joint on the trunk far from the arms' and the head's, so
+// neither piece of the head is a leg (the structure fits the template only by naming the rest
+// absurdly: two heads are for the labelling to join, not for the naming).
+TEST(CalibratorTemplate, APieceOfTheHeadIsNoLeg) {
+  Actor a;
+  const int trunk = a.Add("Hips", -1, V::Zero(),
+                          {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                           V(-0.08, -0.08, 1.02), V(0, 0.1, 1.35), V(0, -0.1, 1.4)});
+  AddArms(&a, trunk, -1);
+  const int head =
+      a.Add("Head", trunk, V(0, 0, 1.62), {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0, -0.05, 1.72)});
+  const int piece = a.Add("Head", trunk, V(0.01, 0, 1.6),
+                          {V(0.07, -0.05, 1.72), V(-0.07, -0.05, 1.72), V(0, 0.1, 1.8)});
+  for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+    const TemplateMatch m = MatchUpperBody(a, world);
+    for (const int b : {head, piece}) EXPECT_EQ(m.names[b].find("Leg"), std::string::npos) << NamesText(m);
+  }
+}
+
+// An upper body without its pelvis: the Chest is the root and nothing gives an up from the pelvis
+// to the head, so the shoulders do (from their midpoint to the head's joint), and forward comes
+// from the elbows (a forearm bent forward of its upper arm's line) or, where the arms are
+// straight, from the head's markers forward of the plane of the shoulders and the head's joint.
+// Added in either order, one order gave mirrored sides (kept as matched).
+TEST(CalibratorTemplate, UpperBodyWithoutPelvisTakesItsFacingFromTheShoulders) {
+  struct Body {
+    double flex;
+    std::vector<V> head;
+  };
+  const std::vector<Body> bodies = {
+      // Straight arms; the head's centroid 2 cm forward of its joint.
+      {0.0, {V(0.07, 0.09, 1.6), V(-0.07, 0.09, 1.6), V(0.07, -0.05, 1.62), V(-0.07, -0.05, 1.62)}},
+      // Elbows bent 20 degrees forward; the head's markers give nothing (centred on its joint).
+      {0.35, {V(0.07, 0.07, 1.6), V(-0.07, 0.07, 1.6), V(0.07, -0.07, 1.6), V(-0.07, -0.07, 1.6)}}};
+  for (const Body& body : bodies)
+    for (const double first : {-1.0, 1.0}) {
+      Actor a;
+      const int chest =
+          a.Add("Chest", -1, V::Zero(), {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.1, -0.1, 1.2)});
+      AddArms(&a, chest, first, body.flex);
+      a.Add("Head", chest, V(0, 0, 1.52), body.head);
+      for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+        const TemplateMatch m = MatchUpperBody(a, world);
+        ExpectNames(a, m);
+        EXPECT_EQ(m.root, chest);
+      }
+    }
+}
+
+// An upper body with its pelvis whose head's markers sit over its joint: neither feet nor the head
+// across the Hips' up tell the facing, and the shoulders' frame does, from the elbows bent forward.
+TEST(CalibratorTemplate, UpperBodyWithACentredHeadTakesItsFacingFromTheElbows) {
+  for (const double first : {-1.0, 1.0}) {
+    Actor a;
+    const int hips = a.Add("Hips", -1, V::Zero(),
+                           {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
+                            V(-0.08, -0.08, 1.02)});
+    const int chest = a.Add("Chest", hips, V(0, 0, 1.3),
+                            {V(0, 0.1, 1.35), V(0, -0.1, 1.4), V(0.03, 0.09, 1.5)});
+    AddArms(&a, chest, first, 0.35);
+    a.Add("Head", chest, V(0, 0, 1.62),
+          {V(0.07, 0.07, 1.7), V(-0.07, 0.07, 1.7), V(0.07, -0.07, 1.7), V(-0.07, -0.07, 1.7)});
+    for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
+      const TemplateMatch m = MatchUpperBody(a, world);
+      ExpectNames(a, m);
+      EXPECT_EQ(m.root, hips);
+    }
+  }
+}
+
 // A star of limbs is no humanoid when a sixth limb hangs from the trunk: more children than the
 // trunk's chain has branches.
 TEST(CalibratorTemplate, SixLimbsOnOneTrunkAreNotAHumanoid) {

@@ -609,9 +609,14 @@ INSTANTIATE_TEST_SUITE_P(
 // arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From
 // the truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone,
 // joints 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints
-// and lengths stays disabled for every body). Not met from the clouds: the pelvis and the chest
-// come as one bone of 11 markers named Hips with a 3-marker LeftUpperLeg on it (29 markers on a
-// wrong bone, Head length -80 %).
+// and lengths stays disabled for every body). Not met from the clouds (measured again
+// 2026-12-15): refused before the naming, "3 of 8 bones join it nowhere" (a one-marker bone's
+// cheapest joint 81 mm). It had come as one bone of 11 markers (pelvis and chest) named Hips with
+// a 3-marker LeftUpperLeg on it (29 markers on a wrong bone); the naming now gives no leg to a
+// bone without a shin or with its joint near the arms' and the head's, and names a one-bone trunk
+// that reaches the pelvis Hips (template_matching_test.cc). Without its pelvis's markers (from
+// the truth's trajectories) it is rooted at the Chest and its sides come from the head's markers
+// forward of the shoulders' plane (6 mm): every marker on its bone.
 INSTANTIATE_TEST_SUITE_P(
     UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),

@@ -40,10 +40,11 @@ constexpr double kTrunkOrderWeight = kLengthWeight;
 // The trunk's reach (TrunkReachTerm): a one-bone trunk that carries the pelvis's markers has
 // them far from the head's joint, and pays no cost for standing for Spine and Chest too. The
 // farthest marker of the bone the head hangs from, as a fraction of the actor's size from the
-// head's joint: a chest alone 0.11-0.19 (studio and pipeline bodies, 2026-12-15), a trunk down to
-// the pelvis about 0.31 (the template's Hips-to-Neck path; CMU 01_01 0.30). From the first bound
-// to the second the cover's cost is paid back in proportion, so that an upper body whose pelvis
-// and chest are one bone is the Hips with the sides from the head, not a Chest without an axis.
+// head's joint: a chest alone 0.11-0.19 (studio and pipeline bodies, CMU 85_12 0.18), a trunk
+// down to the pelvis about 0.31 (the template's Hips-to-Neck path; CMU 01_01 0.33). From the
+// first bound to the second the cover's cost is paid back in proportion, so that an upper body
+// whose pelvis and chest are one bone is the Hips with the sides from the head, not a Chest
+// without an axis.
 constexpr double kChestReach = 0.20;
 constexpr double kPelvisReach = 0.26;
 
@@ -485,8 +486,8 @@ bool FixHandednessFromShoulders(const TreeGeometry& g, std::vector<std::string>*
     notes->push_back("left/right: facing from the elbows, bent forward of the upper arms at rest");
   } else if (std::abs(f.head_forward) >= kMinHeadForwardOfShoulders) {
     sign = f.head_forward < 0 ? -1 : 1;
-    notes->push_back("left/right: facing from the head's markers, " +
-                     std::to_string(static_cast<int>(std::lround(std::abs(f.head_forward) * 1000))) +
+    const long mm = std::lround(std::abs(f.head_forward) * 1000);
+    notes->push_back("left/right: facing from the head's markers, " + std::to_string(mm) +
                      " mm forward of the plane of the shoulders and the head's joint");
   } else {
     notes->push_back(

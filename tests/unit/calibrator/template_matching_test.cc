@@ -257,13 +257,14 @@ TEST(CalibratorTemplate, APieceOfTheHeadIsNoLeg) {
                           {V(0.12, 0.08, 1.0), V(-0.12, 0.08, 1.0), V(0.08, -0.08, 1.02),
                            V(-0.08, -0.08, 1.02), V(0, 0.1, 1.35), V(0, -0.1, 1.4)});
   AddArms(&a, trunk, -1);
-  const int head =
-      a.Add("Head", trunk, V(0, 0, 1.62), {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0, -0.05, 1.72)});
+  const int head = a.Add("Head", trunk, V(0, 0, 1.62),
+                         {V(0.07, 0.09, 1.7), V(-0.07, 0.09, 1.7), V(0, -0.05, 1.72)});
   const int piece = a.Add("Head", trunk, V(0.01, 0, 1.6),
                           {V(0.07, -0.05, 1.72), V(-0.07, -0.05, 1.72), V(0, 0.1, 1.8)});
   for (const auto& world : {Eigen::Quaterniond::Identity(), kYUpFacingAway}) {
     const TemplateMatch m = MatchUpperBody(a, world);
-    for (const int b : {head, piece}) EXPECT_EQ(m.names[b].find("Leg"), std::string::npos) << NamesText(m);
+    for (const int b : {head, piece})
+      EXPECT_EQ(m.names[b].find("Leg"), std::string::npos) << NamesText(m);
   }
 }
 

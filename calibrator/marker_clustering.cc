@@ -495,6 +495,62 @@ double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& m
   return RigidFit(EvenlySpreadFrames(sequence, frames), markers);
 }
 
+namespace {
+
+// The RMS residual of `marker` in `motion`'s frames, at its mean place in them; +inf when the
+// motion has no frame or the marker is seen in too few of them.
+double ResidualInMotion(const LabelledSequence& s, const BoneMotion& motion, int marker) {
+  if (!motion.rigid) return std::numeric_limits<double>::infinity();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int f = 0; f < s.frame_count; ++f)
+    if (motion.valid[f] && s.present(marker, f)) {
+      sum += motion.world_from_local[f].inverse() * s.positions[marker][f];
+      ++n;
+    }
+  if (n < kMinFitFrames) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d local = sum / n;
+  double sq = 0;
+  for (int f = 0; f < s.frame_count; ++f)
+    if (motion.valid[f] && s.present(marker, f))
+      sq += (motion.world_from_local[f] * local - s.positions[marker][f]).squaredNorm();
+  return std::sqrt(sq / n);
+}
+
+}  // namespace
+
+std::vector<int> TracksOffTheirFrame(const LabelledSequence& sequence,
+                                     const MarkerClusteringOptions& options,
+                                     const std::vector<std::vector<int>>& bones,
+                                     std::vector<double>* ratio) {
+  std::vector<int> off;
+  if (ratio) ratio->clear();
+  if (options.off_frame_ratio <= 0) return off;
+  const LabelledSequence s = EvenlySpreadFrames(sequence, options.union_fit_frames);
+  for (const std::vector<int>& bone : bones) {
+    if (bone.size() < 4) continue;  // three others must give the bone a frame
+    std::vector<double> residual(bone.size()), finite;
+    for (size_t i = 0; i < bone.size(); ++i) {
+      std::vector<int> others = bone;
+      others.erase(others.begin() + static_cast<long>(i));
+      residual[i] = ResidualInMotion(s, EstimateBoneMotion(s, others), bone[i]);
+      if (std::isfinite(residual[i])) finite.push_back(residual[i]);
+    }
+    if (finite.size() < 4) continue;
+    std::nth_element(finite.begin(), finite.begin() + finite.size() / 2, finite.end());
+    const double typical = finite[finite.size() / 2];
+    size_t worst = bone.size();
+    for (size_t i = 0; i < bone.size(); ++i)
+      if (std::isfinite(residual[i]) && residual[i] > options.off_frame_ratio * typical &&
+          (worst == bone.size() || residual[i] > residual[worst]))
+        worst = i;
+    if (worst == bone.size()) continue;
+    off.push_back(bone[worst]);
+    if (ratio) ratio->push_back(residual[worst] / typical);
+  }
+  return off;
+}
+
 int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
                           std::vector<std::vector<int>>* bones, MarkerClusteringSummary* summary) {
   MarkerClusteringSummary local;

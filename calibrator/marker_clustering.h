@@ -62,6 +62,12 @@ struct MarkerClusteringOptions {
   double union_fit_ratio = 1.75;
   // Frames (evenly spread over the sequence) on which those rigid fits are made.
   int union_fit_frames = 600;
+  // TracksOffTheirFrame: a track is off its bone when its residual in the rigid frame of the
+  // bone's other tracks is more than this many times the median of the members' own such
+  // residuals. The studio's gym: a foot marker on the pelvis 19-21 mm against the pelvis's own
+  // 4.5-6 mm (3.5-4.2 times); the members of a bone within 1.2 times their median, of a foot and
+  // shank that moved as one 1.7.
+  double off_frame_ratio = 2.5;
   // k-means++ restarts per k; the lowest inertia wins.
   int restarts = 16;
   // Seed of the pseudo-random seeding (runs are reproducible).
@@ -128,6 +134,20 @@ int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteri
 int SplitClustersWithoutEvidence(const Eigen::MatrixXd& stddev,
                                  const std::function<bool(int, int)>& one_marker,
                                  std::vector<std::vector<int>>* markers_of_bone);
+
+// Distances hold little evidence of a joint that barely turned: a foot marker a metre below the
+// pelvis keeps its distances to the pelvis's markers within the noise while the hip swings a
+// degree or two (the foot moves on a sphere about the hip, and the pelvis's markers sit near its
+// centre), and the clustering may put it on the pelvis. In the pelvis's frame the same swing
+// moves it by centimetres. Returns, for every bone of four tracks or more, the track (if any)
+// whose RMS residual in the rigid frame of the bone's other tracks is the largest and more than
+// `options.off_frame_ratio` times the median of the members' such residuals (fits on
+// `options.union_fit_frames` evenly spread frames); `ratio` (if given) receives each one's
+// residual over that median. At most one per bone: a second is judged once the first is gone.
+std::vector<int> TracksOffTheirFrame(const LabelledSequence& sequence,
+                                     const MarkerClusteringOptions& options,
+                                     const std::vector<std::vector<int>>& markers_of_bone,
+                                     std::vector<double>* ratio);
 
 // The largest per-marker RMS residual (metres, unbiased for the six degrees of freedom of the
 // fit) of one rigid fit of `markers` on `frames` evenly spread frames; +inf when they define no

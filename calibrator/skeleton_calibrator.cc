@@ -597,6 +597,17 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
   SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
+  // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
+  // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
+  // it (taking it out, or into the frame it follows, made the studio's gym worse), but named.
+  std::vector<double> off_ratio;
+  const std::vector<int> off_frame =
+      TracksOffTheirFrame(seq, options.clustering, clustered, &off_ratio);
+  for (size_t i = 0; i < off_frame.size(); ++i)
+    sum.warnings.push_back("track " + std::to_string(off_frame[i]) +
+                           " keeps its distances to the markers of its bone but does not follow "
+                           "its frame (" + std::to_string(off_ratio[i]) +
+                           " times their residual there): its bone is a guess");
   const int bone_count = static_cast<int>(clustered.size());
   std::vector<char> keep(bone_count, 0);
   if (grown.root >= 0) keep[grown.root] = 1;

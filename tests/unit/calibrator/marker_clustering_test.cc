@@ -1,0 +1,131 @@
+// Marker clustering (marker_clustering.h) on exact ground truth: what the distance variations
+// can and cannot tell about a limb whose joint barely turned.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "calibrator/marker_clustering.h"
+
+namespace mocap::calibrator {
+namespace {
+
+// A pelvis of four markers that travels and turns, a chest of four that bends over it by a
+// quarter radian, and a leg hung from the hip whose knee and ankle stay still: thigh, shank and
+// foot markers move as one body, swinging about the hip by `hip_rad` (two slow sinusoids). Every
+// marker wobbles 2 mm RMS at 0.3-2.5 Hz on its bone (the studio's soft tissue) plus 0.5 mm of
+// sensor noise. The studio's gym legs (seeds 2 and 6) swing that little: a foot marker keeps its
+// distances to the pelvis's markers within 2.6-3.5 mm std, its own foot's within 2.8-3.2.
+struct StillLegScene {
+  LabelledSequence sequence;
+  std::vector<int> pelvis, chest, leg, foot;  // foot: the leg's markers below the ankle
+};
+
+StillLegScene MakeStillLegScene(double hip_rad, uint64_t seed) {
+  StillLegScene scene;
+  const int frames = 2400;
+  const double rate = 120;
+  const std::vector<Eigen::Vector3d> pelvis = {
+      {0.12, 0.08, 0.0}, {-0.12, 0.08, 0.0}, {0.10, -0.09, 0.02}, {-0.10, -0.09, 0.02}};
+  const std::vector<Eigen::Vector3d> chest = {
+      {0.15, 0.09, 0.30}, {-0.15, 0.09, 0.30}, {0.0, -0.11, 0.38}, {0.02, 0.12, 0.45}};
+  // In the hip's frame (the hip 0.09 m right of the pelvis's centre, 0.08 m below it).
+  const std::vector<Eigen::Vector3d> leg = {{0.06, 0.02, -0.25},  {0.05, 0.0, -0.45},
+                                            {0.05, 0.03, -0.65},  {0.04, 0.0, -0.84},
+                                            {0.0, -0.07, -0.92},  {0.0, 0.16, -0.93},
+                                            {0.05, 0.11, -0.92}};
+  const Eigen::Vector3d hip(0.09, 0.0, -0.08), waist(0.0, 0.0, 0.1);
+  const int n = static_cast<int>(pelvis.size() + chest.size() + leg.size());
+  for (int i = 0; i < 4; ++i) scene.pelvis.push_back(i);
+  for (int i = 4; i < 8; ++i) scene.chest.push_back(i);
+  for (int i = 8; i < n; ++i) scene.leg.push_back(i);
+  scene.foot = {12, 13, 14};
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(0, 1);
+  std::normal_distribution<double> noise(0, 0.0005);
+  std::vector<Eigen::Matrix3d> amp(n), freq(n), phase(n);
+  for (int m = 0; m < n; ++m)
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < 3; ++k) {
+        amp[m](a, k) = 0.002 * std::sqrt(2.0 / 3.0);
+        freq[m](a, k) = 0.3 + 2.2 * uni(rng);
+        phase[m](a, k) = 2 * M_PI * uni(rng);
+      }
+  scene.sequence.rate_hz = rate;
+  scene.sequence.frame_count = frames;
+  scene.sequence.positions.assign(n, std::vector<Eigen::Vector3d>(frames));
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / rate;
+    const Eigen::Isometry3d world_from_pelvis =
+        Eigen::Translation3d(0.4 * std::sin(0.2 * t), 0.3 * std::cos(0.15 * t), 1.0) *
+        Eigen::AngleAxisd(0.8 * std::sin(0.25 * t), Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d pelvis_from_chest =
+        Eigen::Translation3d(waist) *
+        Eigen::AngleAxisd(0.25 * std::sin(0.9 * t), Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(0.2 * std::sin(0.6 * t + 1), Eigen::Vector3d::UnitY()) *
+        Eigen::Translation3d(-waist);
+    const Eigen::Isometry3d pelvis_from_leg =
+        Eigen::Translation3d(hip) *
+        Eigen::AngleAxisd(hip_rad * std::sin(0.8 * t), Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(hip_rad * std::sin(0.5 * t + 2), Eigen::Vector3d::UnitY());
+    for (int m = 0; m < n; ++m) {
+      Eigen::Vector3d p;
+      if (m < 4)
+        p = world_from_pelvis * pelvis[m];
+      else if (m < 8)
+        p = world_from_pelvis * (pelvis_from_chest * chest[m - 4]);
+      else
+        p = world_from_pelvis * (pelvis_from_leg * leg[m - 8]);
+      for (int a = 0; a < 3; ++a) {
+        for (int k = 0; k < 3; ++k)
+          p[a] += amp[m](a, k) * std::sin(2 * M_PI * freq[m](a, k) * t + phase[m](a, k));
+        p[a] += noise(rng);
+      }
+      scene.sequence.positions[m][f] = p;
+    }
+  }
+  return scene;
+}
+
+// With the hip swinging 0.015 rad (0.9 degrees) a foot marker's distances to the pelvis's markers
+// vary within the clustering's own rigid threshold (1.6 times the recording's pair noise level):
+// they hold no evidence that it is not on the pelvis. In the pelvis's frame the same swing moves
+// it by a centimetre and more: put on the pelvis, it is the one track there that does not follow
+// the frame of the others (4.3-4.6 times the pelvis's own residual; the studio's gym 3.5-4.2); on
+// the truth's bones no track is off its frame.
+TEST(CalibratorClusteringStillLeg, FootMarkerOnThePelvisIsOffItsFrame) {
+  for (uint64_t seed : {1, 2, 3}) {
+    const StillLegScene scene = MakeStillLegScene(0.015, seed);
+    const DistanceVariation v = ComputeDistanceVariation(scene.sequence, 30);
+    const double rigid = MarkerClusteringOptions{}.noise_ratio * PairNoiseLevel(v.stddev, 0.002);
+    const int heel = scene.foot[0];
+    double worst_to_pelvis = 0;
+    for (int p : scene.pelvis) worst_to_pelvis = std::max(worst_to_pelvis, v.stddev(heel, p));
+    EXPECT_LT(worst_to_pelvis, rigid) << "seed " << seed << ": the distances do tell";
+
+    const std::vector<std::vector<int>> truth = {scene.pelvis, scene.chest, scene.leg};
+    std::vector<double> ratio;
+    EXPECT_TRUE(TracksOffTheirFrame(scene.sequence, {}, truth, &ratio).empty()) << "seed " << seed;
+    std::vector<std::vector<int>> wrong = truth;
+    wrong[0].push_back(heel);
+    std::erase(wrong[2], heel);
+    const std::vector<int> off = TracksOffTheirFrame(scene.sequence, {}, wrong, &ratio);
+    ASSERT_EQ(off.size(), 1u) << "seed " << seed;
+    EXPECT_EQ(off[0], heel) << "seed " << seed;
+    EXPECT_GT(ratio[0], 1.5 * MarkerClusteringOptions{}.off_frame_ratio) << "seed " << seed;
+    std::printf("seed %d: heel to the pelvis's markers %.2f mm std (rigid below %.2f), in the "
+                "pelvis's frame %.1f times the pelvis's own residual\n",
+                static_cast<int>(seed), worst_to_pelvis * 1000, rigid * 1000, ratio[0]);
+    // Off, the rule finds nothing.
+    MarkerClusteringOptions no_rule;
+    no_rule.off_frame_ratio = 0;
+    EXPECT_TRUE(TracksOffTheirFrame(scene.sequence, no_rule, wrong, &ratio).empty());
+  }
+}
+
+}  // namespace
+}  // namespace mocap::calibrator

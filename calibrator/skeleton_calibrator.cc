@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
 #include "calibrator/bone_motion.h"
@@ -607,11 +608,14 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   std::vector<double> off_ratio;
   const std::vector<int> off_frame =
       TracksOffTheirFrame(seq, options.clustering, clustered, &off_ratio);
-  for (size_t i = 0; i < off_frame.size(); ++i)
+  for (size_t i = 0; i < off_frame.size(); ++i) {
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.1f", off_ratio[i]);
     sum.warnings.push_back("track " + std::to_string(off_frame[i]) +
                            " keeps its distances to the markers of its bone but does not follow "
-                           "its frame (" + std::to_string(off_ratio[i]) +
-                           " times their residual there): its bone is a guess");
+                           "its frame (" + ratio + " times their residual there): its bone is a "
+                           "guess");
+  }
   const int bone_count = static_cast<int>(clustered.size());
   std::vector<char> keep(bone_count, 0);
   if (grown.root >= 0) keep[grown.root] = 1;

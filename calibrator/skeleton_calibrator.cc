@@ -518,6 +518,13 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
                                               {options.split_track_radius_m}, &out.labelled);
   if (by_partner > 0)
     variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone hidden whole whose shape is symmetric: its pieces by the map that turns it least.
+  const int by_turn = MergePiecesByTurn(variation, pair_rigid_std,
+                                        {options.split_track_radius_m}, &out.labelled);
+  if (by_turn > 0) {
+    sum.merged_shape_pieces += by_turn;
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  }
   Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
   if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
   const int nb = clusters->bone_count();

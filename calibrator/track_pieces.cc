@@ -1,5 +1,7 @@
 #include "calibrator/track_pieces.h"
 
+#include <Eigen/LU>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -225,7 +227,7 @@ double UniqueMisfit(const DistanceVariation& v, double rigid_std, double radius_
 // 1 too (a marker in three pieces, the labelling having joined the first and the last).
 struct TrackSpans {
   int n = 0;
-  std::vector<int> seen;
+  std::vector<int> seen, first, last;  // first and last: -1 for a track never seen
   std::vector<char> apart;
 };
 TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
@@ -233,7 +235,10 @@ TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
   TrackSpans out;
   const int n = out.n = sequence.marker_count();
   out.seen.assign(n, 0);
-  std::vector<int> first(n, -1), last(n, -1);
+  out.first.assign(n, -1);
+  out.last.assign(n, -1);
+  std::vector<int>& first = out.first;
+  std::vector<int>& last = out.last;
   for (int m = 0; m < n; ++m)
     for (int f = 0; f < sequence.frame_count; ++f)
       if (sequence.present(m, f)) {
@@ -309,7 +314,262 @@ int MergeCandidates(std::vector<std::pair<double, std::pair<int, int>>> candidat
   return merges;
 }
 
+// Tracks of a bone found rigid with each other (distance std at most `rigid_std`), each seen in
+// `min_frames` frames or more: the connected groups of two to `max_size` tracks.
+std::vector<std::vector<int>> RigidGroups(const DistanceVariation& v, double rigid_std,
+                                          const TrackSpans& spans, int min_frames, int max_size) {
+  PieceGroups groups(spans.n);
+  for (int a = 0; a < spans.n; ++a)
+    for (int b = a + 1; b < spans.n; ++b) {
+      if (spans.seen[a] < min_frames || spans.seen[b] < min_frames ||
+          !(v.stddev(a, b) <= rigid_std))
+        continue;
+      const int ra = groups.Find(a), rb = groups.Find(b);
+      if (ra == rb) continue;
+      groups.root[rb] = ra;
+      groups.members[ra].insert(groups.members[ra].end(), groups.members[rb].begin(),
+                                groups.members[rb].end());
+      groups.members[rb].clear();
+    }
+  std::vector<std::vector<int>> out;
+  for (int r = 0; r < spans.n; ++r)
+    if (groups.root[r] == r && groups.members[r].size() >= 2 &&
+        static_cast<int>(groups.members[r].size()) <= max_size) {
+      out.push_back(groups.members[r]);
+      std::sort(out.back().begin(), out.back().end());
+    }
+  return out;
+}
+
+// The frame of `group` nearest its end (`last`) or its start (otherwise), within `window` frames
+// of that edge, in which the most of its tracks are seen.
+int PoseFrame(const LabelledSequence& seq, const std::vector<int>& group, int edge, int window,
+              bool last) {
+  int best = edge, most = -1;
+  for (int i = 0; i <= window; ++i) {
+    const int f = last ? edge - i : edge + i;
+    if (f < 0 || f >= seq.frame_count) break;
+    int seen = 0;
+    for (int m : group) seen += seq.present(m, f);
+    if (seen > most) {
+      most = seen;
+      best = f;
+    }
+  }
+  return best;
+}
+
+// The angle the bone turns between frame `fa` of tracks `from` and frame `fb` of tracks `to`
+// (from[i] becoming to[i]), over the pairs seen there: the angle between the two markers' lines
+// for two, the rigid fit's rotation (Kabsch) for more; NaN with fewer than two.
+double TurnAngle(const LabelledSequence& seq, const std::vector<int>& from,
+                 const std::vector<int>& to, int fa, int fb) {
+  std::vector<Eigen::Vector3d> x, y;
+  for (size_t i = 0; i < from.size(); ++i)
+    if (seq.present(from[i], fa) && seq.present(to[i], fb)) {
+      x.push_back(seq.positions[from[i]][fa]);
+      y.push_back(seq.positions[to[i]][fb]);
+    }
+  if (x.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  if (x.size() == 2) {
+    const Eigen::Vector3d u = (x[1] - x[0]).normalized(), w = (y[1] - y[0]).normalized();
+    return std::acos(std::clamp(u.dot(w), -1.0, 1.0));
+  }
+  Eigen::Vector3d cx = Eigen::Vector3d::Zero(), cy = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < x.size(); ++i) {
+    cx += x[i] / static_cast<double>(x.size());
+    cy += y[i] / static_cast<double>(y.size());
+  }
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < x.size(); ++i) h += (y[i] - cy) * (x[i] - cx).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+  const Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+  return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
+}
+
+// Whether the map from[i] -> to[i] keeps the bone's shape: every pair of `from` seen together
+// keeps its mean distance in `to` (within three standard deviations of the difference, at least
+// 2 mm, at most `radius_m`), and at least one pair is.
+bool KeepsShape(const DistanceVariation& v, double radius_m, const std::vector<int>& from,
+                const std::vector<int>& to) {
+  int pairs = 0;
+  for (size_t i = 0; i < from.size(); ++i)
+    for (size_t j = i + 1; j < from.size(); ++j) {
+      const double sx = v.stddev(from[i], from[j]), sy = v.stddev(to[i], to[j]);
+      if (!std::isfinite(sx) || !std::isfinite(sy)) continue;
+      const double tolerance = std::clamp(3 * std::hypot(sx, sy), 0.002, radius_m);
+      if (std::abs(v.mean(from[i], from[j]) - v.mean(to[i], to[j])) > tolerance) return false;
+      ++pairs;
+    }
+  return pairs > 0;
+}
+
+// For groups `before` and `after` (every track of `before` ending before every one of `after`
+// starts), the maps of the smaller group into the larger that keep the bone's shape, and of
+// them the one that turns the bone least from `before`'s last pose to `after`'s first: when it
+// turns it little and every other map clearly more, its pairs go to `candidates` as
+// (angle, (a, b)).
+void TurnCandidates(const DistanceVariation& v, const TrackPieceOptions& options,
+                    const LabelledSequence& seq, const TrackSpans& spans,
+                    const std::vector<int>& before, const std::vector<int>& after,
+                    std::vector<std::pair<double, std::pair<int, int>>>* candidates) {
+  int ends = -1, starts = seq.frame_count;
+  for (int a : before) ends = std::max(ends, spans.last[a]);
+  for (int b : after) starts = std::min(starts, spans.first[b]);
+  const int window = static_cast<int>(options.pose_window_s * seq.rate_hz);
+  const int fa = PoseFrame(seq, before, ends, window, true);
+  const int fb = PoseFrame(seq, after, starts, window, false);
+  const bool forward = before.size() <= after.size();
+  const std::vector<int>& small = forward ? before : after;
+  std::vector<int> large = forward ? after : before;
+  std::sort(large.begin(), large.end());
+  double best = std::numeric_limits<double>::infinity(), next = best;
+  std::vector<int> best_image, image(small.size());
+  do {
+    // The map of `small` onto the first of `large` (each map comes up once per order of the rest).
+    std::copy(large.begin(), large.begin() + small.size(), image.begin());
+    const std::vector<int>& from = forward ? small : image;
+    const std::vector<int>& to = forward ? image : small;
+    if (image == best_image || !KeepsShape(v, options.radius_m, from, to)) continue;
+    const double turn = TurnAngle(seq, from, to, fa, fb);
+    if (std::isnan(turn)) continue;
+    if (turn < best) {
+      next = best;
+      best = turn;
+      best_image = image;
+    } else {
+      next = std::min(next, turn);
+    }
+  } while (std::next_permutation(large.begin(), large.end()));
+  if (!(best <= options.max_turn_rad) || next - best < options.min_turn_margin_rad) return;
+  for (size_t i = 0; i < small.size(); ++i) {
+    const int a = small[i], b = best_image[i];
+    candidates->push_back({best, {std::min(a, b), std::max(a, b)}});
+  }
+}
+
+// Whether tracks `from` in frame `fa` and `to` in frame `fb` (from[i] becoming to[i]) are one
+// rigid shape: every pair seen in both keeps its distance within `tolerance_m`, and one pair is.
+bool KeepsRigidShape(const LabelledSequence& seq, const std::vector<int>& from,
+                     const std::vector<int>& to, int fa, int fb, double tolerance_m) {
+  int pairs = 0;
+  for (size_t i = 0; i < from.size(); ++i)
+    for (size_t j = i + 1; j < from.size(); ++j) {
+      if (!seq.present(from[i], fa) || !seq.present(from[j], fa) || !seq.present(to[i], fb) ||
+          !seq.present(to[j], fb))
+        continue;
+      const double before = (seq.positions[from[i]][fa] - seq.positions[from[j]][fa]).norm();
+      const double after = (seq.positions[to[i]][fb] - seq.positions[to[j]][fb]).norm();
+      if (std::abs(before - after) > tolerance_m) return false;
+      ++pairs;
+    }
+  return pairs > 0;
+}
+
+// Joins the tails of a group's tracks across a gap in which none of them is seen (the bone hidden
+// whole, the labelling having bridged it) by the map that turns the bone least, when that is not
+// the labelling's own and is clear as MergePiecesByTurn wants it. Returns the tracks whose tails
+// changed.
+int RejoinAcrossHiddenGap(const TrackPieceOptions& options, const std::vector<int>& group,
+                          int gap_from, int gap_to, LabelledSequence* seq) {
+  const int window = static_cast<int>(options.pose_window_s * seq->rate_hz);
+  const int fa = PoseFrame(*seq, group, gap_from - 1, window, true);
+  const int fb = PoseFrame(*seq, group, gap_to, window, false);
+  std::vector<int> tails = group;  // tails[i]: the track whose tail group[i] takes
+  double best = std::numeric_limits<double>::infinity(), next = best;
+  std::vector<int> best_tails;
+  do {
+    if (!KeepsRigidShape(*seq, group, tails, fa, fb, options.radius_m)) continue;
+    const double turn = TurnAngle(*seq, group, tails, fa, fb);
+    if (std::isnan(turn)) continue;
+    if (turn < best) {
+      next = best;
+      best = turn;
+      best_tails = tails;
+    } else {
+      next = std::min(next, turn);
+    }
+  } while (std::next_permutation(tails.begin(), tails.end()));
+  if (best_tails.empty() || best_tails == group || !(best <= options.max_turn_rad) ||
+      next - best < options.min_turn_margin_rad)
+    return 0;
+  std::vector<std::vector<Eigen::Vector3d>> cut(group.size());
+  for (size_t i = 0; i < group.size(); ++i)
+    cut[i].assign(seq->positions[group[i]].begin() + gap_to, seq->positions[group[i]].end());
+  int changed = 0;
+  for (size_t i = 0; i < group.size(); ++i) {
+    const size_t from = std::find(group.begin(), group.end(), best_tails[i]) - group.begin();
+    std::copy(cut[from].begin(), cut[from].end(), seq->positions[group[i]].begin() + gap_to);
+    changed += best_tails[i] != group[i];
+  }
+  return changed;
+}
+
+// The gaps of at least `min_frames` in which no track of `group` is seen while every one of them
+// is seen before and after: [from, to) each.
+std::vector<std::pair<int, int>> HiddenGaps(const LabelledSequence& seq,
+                                            const std::vector<int>& group, int min_frames) {
+  std::vector<std::pair<int, int>> gaps;
+  std::vector<int> first(group.size(), -1), last(group.size(), -1);
+  for (size_t i = 0; i < group.size(); ++i)
+    for (int f = 0; f < seq.frame_count; ++f)
+      if (seq.present(group[i], f)) {
+        if (first[i] < 0) first[i] = f;
+        last[i] = f;
+      }
+  const int from = *std::max_element(first.begin(), first.end());
+  const int to = *std::min_element(last.begin(), last.end());
+  if (*std::min_element(first.begin(), first.end()) < 0) return gaps;
+  int start = -1;
+  for (int f = from; f <= to; ++f) {
+    bool any = false;
+    for (int m : group) any = any || seq.present(m, f);
+    if (!any && start < 0) start = f;
+    if (any && start >= 0) {
+      if (f - start >= min_frames) gaps.push_back({start, f});
+      start = -1;
+    }
+  }
+  return gaps;
+}
+
 }  // namespace
+
+int MergePiecesByTurn(const DistanceVariation& v, double rigid_std_m,
+                      const TrackPieceOptions& options, LabelledSequence* sequence) {
+  const int max_gap = static_cast<int>(options.max_hidden_s * sequence->rate_hz);
+  // The labelling's joins across the gaps in which a bone was hidden whole, first.
+  int rejoined = 0;
+  const int min_hidden = std::max(1, static_cast<int>(options.min_hidden_s * sequence->rate_hz));
+  for (const auto& group :
+       RigidGroups(v, rigid_std_m, SpansOf(v, options, *sequence, true), options.min_piece_frames,
+                   options.max_turn_group))
+    for (const auto& [from, to] : HiddenGaps(*sequence, group, min_hidden))
+      if (to - from <= max_gap)
+        rejoined += RejoinAcrossHiddenGap(options, group, from, to, sequence);
+  const TrackSpans spans = SpansOf(v, options, *sequence, true);
+  const int n = spans.n;
+  const std::vector<std::vector<int>> groups =
+      RigidGroups(v, rigid_std_m, spans, options.min_piece_frames, options.max_turn_group);
+  std::vector<std::pair<double, std::pair<int, int>>> candidates;  // (angle, (a, b))
+  for (const auto& before : groups)
+    for (const auto& after : groups) {
+      if (&before == &after) continue;
+      bool apart = true;
+      int ends = -1, starts = sequence->frame_count;
+      for (int a : before)
+        for (int b : after) {
+          apart = apart && spans.apart[a * n + b] == 1;
+          ends = std::max(ends, spans.last[a]);
+          starts = std::min(starts, spans.first[b]);
+        }
+      if (apart && starts - ends <= max_gap)
+        TurnCandidates(v, options, *sequence, spans, before, after, &candidates);
+    }
+  return rejoined + MergeCandidates(std::move(candidates), spans, sequence);
+}
 
 int MergePiecesByShape(const DistanceVariation& v, double rigid_std_m,
                        const TrackPieceOptions& options, LabelledSequence* sequence) {

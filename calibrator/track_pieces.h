@@ -47,6 +47,24 @@ struct TrackPieceOptions {
   // variation (MarkerClusteringOptions::min_overlap_frames) and the calibrator sets them aside
   // as rare tracks, listed as unused.
   int min_piece_frames = 30;
+  // MergePiecesByTurn: the longest gap between a bone's last frame and its next pieces' first,
+  // seconds ...
+  double max_hidden_s = 2.0;
+  // ... the bone's pose before and after the gap taken in the frame that shows the most of its
+  // tracks, within this long of the gap, seconds ...
+  double pose_window_s = 0.5;
+  // ... the largest turn of the bone over the gap (a head or a foot over a second or two of a
+  // gym: well under this), radians ...
+  double max_turn_rad = 1.2;
+  // ... how much more every other map that keeps the shape must turn it (the mirror of a
+  // two-marker bone turns it by pi less the turn), radians: a wrong merge is worse than a split
+  // ...
+  double min_turn_margin_rad = 0.8;
+  // ... the most tracks a bone's group may hold (the maps tried grow as its factorial) ...
+  int max_turn_group = 6;
+  // ... and the shortest gap in which none of a group's tracks is seen that the labelling's
+  // joins across it are checked for, seconds.
+  double min_hidden_s = 0.1;
 };
 
 // Merges every track into a track (of its own cluster or another, of three markers or more)
@@ -89,6 +107,25 @@ int MergePiecesByShape(const DistanceVariation& variation, double rigid_std_m,
 // alone. Merges as MergePiecesByShape does; returns the tracks merged away.
 int MergePiecesByPartner(const DistanceVariation& variation, double rigid_std_m,
                          const TrackPieceOptions& options, LabelledSequence* sequence);
+
+// A bone hidden whole whose markers make a (near-)symmetric shape (the head's rectangle of four
+// markers, a two-marker foot) leaves MergePiecesByShape and MergePiecesByPartner a tie: every
+// triangle fits its mirror image, and a two-marker bone has one distance. What is not symmetric is
+// the bone's motion: over a short gap it turns little, and the mirror map turns it by half a turn
+// (for two markers, by pi less the true turn). The tracks are grouped by rigidity (distance std at
+// most `rigid_std_m`, seen in `min_piece_frames` or more, at most `max_turn_group` to a group); a
+// group whose every track ends before every track of another starts, within `max_hidden_s`, maps
+// onto it (the smaller group into the larger) by every map that keeps the mean distances (as
+// MergePiecesByShape's triangles), and the map that turns the bone least from the last pose before
+// the gap to the first after it (the frames within `pose_window_s` that show the most tracks; the
+// rigid fit's rotation) is taken when it turns it at most `max_turn_rad` and every other map at
+// least `min_turn_margin_rad` more. Merges as MergePiecesByShape does. Before that, where the
+// labelling bridged such a gap itself (no track of a group seen for `min_hidden_s` or more, all
+// of them seen on both sides), it took the same tie, and the tails after the gap go to the
+// tracks by the same test (distances within `radius_m` instead of the shape's means). Returns the
+// tracks merged away and the tracks whose tails changed.
+int MergePiecesByTurn(const DistanceVariation& variation, double rigid_std_m,
+                      const TrackPieceOptions& options, LabelledSequence* sequence);
 
 // Removes the tracks marked in `gone` from `sequence` and renumbers `clusters` to the tracks
 // kept; clusters left empty go. For every step that merges or drops tracks after clustering.

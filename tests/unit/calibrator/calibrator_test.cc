@@ -17,6 +17,7 @@
 #include "calibrator/joint_estimation.h"
 #include "calibrator/calibration_report.h"
 #include "calibrator/skeleton_calibrator.h"
+#include "calibrator/track_pieces.h"
 #include "tests/util/test_paths.h"
 #include "tests/unit/calibrator/studio_cases.h"
 #include "tests/unit/calibrator/synthetic_gym.h"
@@ -617,20 +618,19 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// Not met (2026-12-15): the tree and every marker's bone are right (was: refused, "1 of 10
-// bones join it nowhere"; before the partner merge 3 of 10), joint RMS 5.97 mm instead of 5:
-// every joint 1.0-1.4 mm but the LeftFoot's, 20.7 mm (length 3.3 % short), whose bone holds 5
-// tracks for its 2 markers. The labelling gives 31 tracks for 22 markers. The partner merge
-// (MergePiecesByPartner) joins the shin's LeftLowerLeg M13 and the thigh's RightUpperLeg M17;
-// the head's two markers were lost at different times (M9 435-1210, M8 593-1223: the two pieces
-// of each are never seen with a partner in view on both sides), and once the merge of split
-// tracks has joined M9's pieces, the partner merge run again joins M8's. A LeftFoot M15 piece
-// (0-607) that the clustering put with a Head M8 piece (593-1223), never seen together (no
-// distance evidence either way), goes apart (SplitClustersWithoutEvidence). Left: the left foot
-// was hidden whole twice, its two markers come back as new tracks (M14/M15 0-581/0-607,
-// M15 620-790, M14/M15 805-1439) whose one distance fits its mirror image, and they stay
-// separate tracks on the one LeftFoot bone.
-TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
+// Two markers on every bone but the trunk's (2026-12-15): the tree and every marker's bone
+// right, joint RMS 1.21 mm (every joint 1.0-1.5 mm; worst length 0.07 %). The labelling gives 31
+// tracks for 22 markers. The partner merge (MergePiecesByPartner) joins the shin's LeftLowerLeg
+// M13 and the thigh's RightUpperLeg M17; the head's two markers were lost at different times (M9
+// 435-1210, M8 593-1223), and once the merge of split tracks has joined M9's pieces, the partner
+// merge run again joins M8's. A LeftFoot M15 piece that the clustering put with a Head M8 piece,
+// never seen together, goes apart (SplitClustersWithoutEvidence). The left foot is hidden whole
+// three times: its markers come back as new tracks (M14/M15 0-581/0-607, 617-759/620-790,
+// 805-1439) whose one distance fits its mirror image, and the labelling bridged the third gap
+// (972-1048) the wrong way round; the turn of the foot over each gap tells them (MergePiecesByTurn:
+// 66 degrees over the bridged gap against 114 for the mirror). Before it: the five tracks on the
+// one LeftFoot bone, the LeftFoot joint 20.7 mm off, RMS 5.97 mm.
+TEST(CalibratorKirk, TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});
   ASSERT_TRUE(c.ok()) << c.status().message();
@@ -758,6 +758,119 @@ TEST(CalibratorSplitTracks, TracksNeverSeenWithTheirClusterGoApart) {
   EXPECT_EQ(SplitClustersWithoutEvidence(s, nullptr, &bones), 2);
   const std::vector<std::vector<int>> expected = {{0, 1, 2, 3, 4}, {5}, {6}, {7}};
   EXPECT_EQ(bones, expected);
+}
+
+// A parent bone of three markers that walks, turns and tips, and a child bone turning about a
+// joint above it (`child` offsets from the joint, in the child's frame), hidden whole in frames
+// [hide_from, hide_to): exact trajectories whose child markers come back as new tracks, appended
+// in reverse order. `truth_of[t]` is the marker of track t.
+struct HiddenBone {
+  LabelledSequence tracks;
+  std::vector<std::vector<Eigen::Vector3d>> truth;  // per marker, every frame
+  std::vector<int> truth_of;
+};
+HiddenBone HideBoneWhole(const std::vector<Eigen::Vector3d>& child, int hide_from, int hide_to) {
+  const std::vector<Eigen::Vector3d> parent = {
+      {0.10, 0.0, 0.0}, {0.0, 0.12, 0.03}, {-0.05, -0.06, 0.10}};
+  const Eigen::Vector3d joint(0.0, 0.0, 0.25);
+  HiddenBone h;
+  h.tracks.rate_hz = 120;
+  h.tracks.frame_count = 1200;
+  const int markers = static_cast<int>(parent.size() + child.size());
+  h.truth.assign(markers, std::vector<Eigen::Vector3d>(h.tracks.frame_count));
+  for (int f = 0; f < h.tracks.frame_count; ++f) {
+    const double t = f / h.tracks.rate_hz;
+    const Eigen::Matrix3d turn =
+        (Eigen::AngleAxisd(0.8 * std::sin(0.5 * t), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(0.3 * std::sin(0.9 * t), Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    const Eigen::Vector3d at(0.5 * std::sin(0.7 * t), 0.3 * t, 1.0);
+    const Eigen::Matrix3d bend =
+        turn * (Eigen::AngleAxisd(0.6 * std::sin(1.3 * t), Eigen::Vector3d::UnitX()) *
+                Eigen::AngleAxisd(0.4 * std::sin(0.8 * t + 1), Eigen::Vector3d::UnitY()))
+                   .toRotationMatrix();
+    for (size_t m = 0; m < parent.size(); ++m) h.truth[m][f] = at + turn * parent[m];
+    for (size_t m = 0; m < child.size(); ++m)
+      h.truth[parent.size() + m][f] = at + turn * joint + bend * child[m];
+  }
+  h.tracks.positions = h.truth;
+  for (int m = 0; m < markers; ++m) h.truth_of.push_back(m);
+  for (int m = markers - 1; m >= static_cast<int>(parent.size()); --m) {
+    std::vector<Eigen::Vector3d> after(h.tracks.frame_count, MissingPoint());
+    for (int f = hide_from; f < h.tracks.frame_count; ++f) {
+      if (f >= hide_to) after[f] = h.truth[m][f];
+      h.tracks.positions[m][f] = MissingPoint();
+    }
+    h.tracks.positions.push_back(std::move(after));
+    h.truth_of.push_back(m);
+  }
+  return h;
+}
+
+// Tracks that hold another marker's points (the merges' mistakes), and tracks left over.
+int WrongPoints(const HiddenBone& h, const LabelledSequence& merged) {
+  int wrong = 0;
+  for (int m = 0; m < merged.marker_count(); ++m) {
+    int truth = -1;
+    for (int f = 0; f < merged.frame_count && truth < 0; ++f)
+      for (size_t t = 0; t < h.truth.size() && truth < 0; ++t)
+        if (merged.present(m, f) && (merged.positions[m][f] - h.truth[t][f]).norm() < 1e-12)
+          truth = static_cast<int>(t);
+    for (int f = 0; f < merged.frame_count; ++f)
+      wrong += merged.present(m, f) && (merged.positions[m][f] - h.truth[truth][f]).norm() > 1e-12;
+  }
+  return wrong;
+}
+
+// A bone hidden whole whose markers make a symmetric shape leaves the shape merge a tie (every
+// triangle of a rectangle fits its mirror image; a two-marker bone has one distance), and the
+// pieces stay apart; the bone's turn over the gap tells them (MergePiecesByTurn: the mirror map
+// turns it by half a turn): every piece joins its own marker.
+TEST(CalibratorSplitTracks, SymmetricBoneHiddenWholeIsJoinedByItsTurn) {
+  const std::vector<std::vector<Eigen::Vector3d>> bones = {
+      // A rectangle about the joint's axis: every marker at one distance from the joint.
+      {{0.06, 0.08, 0.12}, {-0.06, 0.08, 0.12}, {-0.06, -0.08, 0.12}, {0.06, -0.08, 0.12}},
+      // Two markers on the bone's axis.
+      {{0.0, 0.0, 0.10}, {0.0, 0.0, 0.22}}};
+  for (const auto& child : bones) {
+    const HiddenBone h = HideBoneWhole(child, 500, 560);
+    const int markers = static_cast<int>(h.truth.size());
+    SCOPED_TRACE(std::to_string(child.size()) + " markers");
+    ASSERT_EQ(h.tracks.marker_count(), markers + static_cast<int>(child.size()));
+    LabelledSequence seq = h.tracks;
+    DistanceVariation v = ComputeDistanceVariation(seq, 30);
+    // The shape merge (and, for two markers, the partner merge) cannot tell the pieces apart.
+    EXPECT_EQ(MergePiecesByShape(v, 0.002, {}, &seq), 0);
+    EXPECT_EQ(MergePiecesByPartner(v, 0.002, {}, &seq), 0);
+    EXPECT_EQ(MergePiecesByTurn(v, 0.002, {}, &seq), static_cast<int>(child.size()));
+    EXPECT_EQ(seq.marker_count(), markers);
+    EXPECT_EQ(WrongPoints(h, seq), 0);
+  }
+}
+
+// The labelling bridging the gap itself took the same tie (each marker's track goes on with the
+// other marker's points): the tails go back to their own tracks by the same turn.
+TEST(CalibratorSplitTracks, SwappedJoinAcrossAHiddenBoneIsUndone) {
+  const HiddenBone h = HideBoneWhole({{0.0, 0.0, 0.10}, {0.0, 0.0, 0.22}}, 500, 560);
+  LabelledSequence seq = h.tracks;
+  // Tracks 5 and 6 are markers 4 and 3 after the gap: joined the wrong way round.
+  for (int f = 560; f < seq.frame_count; ++f) {
+    seq.positions[3][f] = seq.positions[5][f];
+    seq.positions[4][f] = seq.positions[6][f];
+  }
+  seq.positions.resize(5);
+  ASSERT_GT(WrongPoints(h, seq), 0);
+  EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(seq, 30), 0.002, {}, &seq), 2);
+  EXPECT_EQ(WrongPoints(h, seq), 0);
+}
+
+// Over a longer gap the bone may turn by anything (TrackPieceOptions::max_hidden_s): the pieces
+// stay apart, a wrong merge being worse than a split.
+TEST(CalibratorSplitTracks, PiecesOfABoneHiddenLongStayApart) {
+  const HiddenBone h = HideBoneWhole({{0.0, 0.0, 0.10}, {0.0, 0.0, 0.22}}, 300, 700);
+  LabelledSequence seq = h.tracks;
+  EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(seq, 30), 0.002, {}, &seq), 0);
+  EXPECT_EQ(seq.marker_count(), h.tracks.marker_count());
 }
 
 TEST(CalibratorBadInput, TooFewFramesIsAnError) {

@@ -492,7 +492,7 @@ int RejoinAcrossHiddenGap(const TrackPieceOptions& options, const std::vector<in
       next = std::min(next, turn);
     }
   } while (std::next_permutation(tails.begin(), tails.end()));
-  if (best_tails.empty() || best_tails == group || !(best <= options.max_turn_rad) ||
+  if (best_tails.empty() || best_tails == group || !(best <= options.max_rejoin_turn_rad) ||
       next - best < options.min_turn_margin_rad)
     return 0;
   std::vector<std::vector<Eigen::Vector3d>> cut(group.size());

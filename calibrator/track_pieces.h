@@ -53,11 +53,15 @@ struct TrackPieceOptions {
   // ... the bone's pose before and after the gap taken in the frame that shows the most of its
   // tracks, within this long of the gap, seconds ...
   double pose_window_s = 0.5;
-  // ... the largest turn of the bone over the gap, radians: a turn alone tells the maps apart
-  // only when it is small (from the studio's exact seed-1 trajectories, two rigid groups hidden
-  // over frames 1911-2003 turn 2.1 rad by their true map and 1.0 by a swapped one; Kirk's
-  // two-marker foot 0.87-1.16 rad, the mirror 1.98-2.27) ...
-  double max_turn_rad = 0.6;
+  // ... the largest turn of the bone over the gap, radians (the studio's seed-1 head: 0.88 over
+  // its 92-frame gap, every other map 2.53; Kirk's two-marker foot 0.87-0.97, the mirror
+  // 2.17-2.27) ...
+  double max_turn_rad = 1.2;
+  // ... and the largest for undoing a join the labelling made across such a gap, radians: the
+  // labelling's join is evidence of its own (in the studio's exact seed-1 trajectories two rigid
+  // groups hidden over frames 1911-2003 turn 2.1 rad by their true map and 1.0 by a swapped one;
+  // Kirk's foot 1.16 by the swapped map it needs, 1.98 by the labelling's) ...
+  double max_rejoin_turn_rad = 0.6;
   // ... how much more every other map that keeps the shape must turn it (the mirror of a
   // two-marker bone turns it by pi less the turn), radians: a wrong merge is worse than a split
   // ...

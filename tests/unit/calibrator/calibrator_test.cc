@@ -619,24 +619,22 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
 // Not met (2026-12-15): the tree and every marker's bone are right (was: refused, "1 of 10
-// bones join it nowhere"; before the partner merge 3 of 10), joint RMS 5.97 mm instead of 5:
-// every joint 1.0-1.4 mm but the LeftFoot's, 20.7 mm (length 3.3 % short), whose bone holds 5
-// tracks for its 2 markers. The labelling gives 31 tracks for 22 markers. The partner merge
-// (MergePiecesByPartner) joins the shin's LeftLowerLeg M13 and the thigh's RightUpperLeg M17;
-// the head's two markers were lost at different times (M9 435-1210, M8 593-1223: the two pieces
-// of each are never seen with a partner in view on both sides), and once the merge of split
-// tracks has joined M9's pieces, the partner merge run again joins M8's. A LeftFoot M15 piece
-// (0-607) that the clustering put with a Head M8 piece (593-1223), never seen together (no
-// distance evidence either way), goes apart (SplitClustersWithoutEvidence). Left: the left foot
-// was hidden whole three times, its two markers come back as new tracks (M14/M15 0-581/0-607,
-// 617-759/620-790, 805-1439) whose one distance fits its mirror image, and the labelling bridged
-// the third gap (972-1048) the wrong way round. The turn of the foot over each gap tells them
-// (MergePiecesByTurn with TrackPieceOptions::max_turn_rad 1.2: joint RMS 1.21 mm, every joint
-// 1.0-1.5 mm), but the foot turns 50-66 degrees over them against 114-130 for the mirror, and
-// in the studio's exact seed-1 trajectories two rigid groups hidden over frames 1911-2003 turn
-// 121 degrees by their true map, 59 by a swapped one: with the limit at 0.6 rad that the studio
-// needs, the foot's turns are left alone (a turn predicted from the bone's turning rate on either
-// side of the gap would be the next step).
+// bones join it nowhere"; before the partner merge 3 of 10), joint RMS 6.94 mm instead of 5:
+// every joint 1.0-1.4 mm but the LeftFoot's, 24.2 mm (length 3.3 % short). The labelling gives
+// 31 tracks for 22 markers. The partner merge (MergePiecesByPartner) joins the shin's
+// LeftLowerLeg M13 and the thigh's RightUpperLeg M17; the head's two markers were lost at
+// different times (M9 435-1210, M8 593-1223), and once the merge of split tracks has joined M9's
+// pieces, the partner merge run again joins M8's. A LeftFoot M15 piece that the clustering put
+// with a Head M8 piece, never seen together, goes apart (SplitClustersWithoutEvidence). The left
+// foot is hidden whole three times: its two markers come back as new tracks (M14/M15
+// 0-581/0-607, 617-759/620-790, 805-1439) whose one distance fits its mirror image, and the
+// turn of the foot over each gap joins them (MergePiecesByTurn: 0.87-0.97 rad, the mirror
+// 2.17-2.27), but the labelling bridged the third gap (972-1048) the wrong way round, and the
+// swapped map turns the foot 1.16 rad (the labelling's 1.98), more than the 0.6 rad allowed for
+// undoing a join: the merged tracks carry the swap (before the merge: five tracks on the foot,
+// its joint 20.7 mm off, RMS 5.97 mm; undoing joins up to 1.2 rad gives 1.21 mm here but undoes
+// right joins in the studio's exact trajectories). A turn predicted from the bone's turning
+// rate on either side of the gap is the next step.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});

@@ -98,8 +98,9 @@ struct SkeletonCalibrationSummary {
   // merged after clustering, pieces merged across bones, and short pieces that merged with
   // nothing and were dropped (track_pieces.h).
   int merged_split_tracks = 0;
-  // Tracks of a bone hidden whole, joined to the tracks before the gap by the bone's shape before
-  // clustering (MergePiecesByShape).
+  // Tracks of a bone hidden whole, joined to the tracks before the gap before clustering: by the
+  // bone's shape (MergePiecesByShape) or, where the shape is symmetric, by the least turn of the
+  // bone across the gap (MergePiecesByTurn).
   int merged_shape_pieces = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;

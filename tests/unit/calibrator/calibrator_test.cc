@@ -574,20 +574,20 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15, the same with and
-// without the merge of a two-marker bone's pieces by their partner): markers on the wrong bone
-// Full41Seed1 45, Seed2 5, Seed3 42, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS -, 13.5,
-// -, 4.9, 16.9 mm; worst length -, 6.3, -, 2.2, 3.2 % (-: the structure does not fit the humanoid
-// template and every bone keeps a generic name). Seed1: the head hidden whole (frames 1910-2002)
-// comes back as four new tracks that the shape merge leaves alone (its four markers make a
-// near-symmetric rectangle, every triangle fits its mirror image), and a second head bone fails
-// the template. Seed3: the labelling's tracks take LWRA and LWRB in turns (170/1451 and
-// 1665/278 frames, and 44 frames of RELB/RUPA/RFRM on three tracks), the forearm splits in two
-// and the upper arm carries two children. Seed2: RightFoot RMT5 on the Hips and RHEE, RTOE on
-// the RightLowerLeg after the re-clustering (the foot hidden whole 1615-1787 with an RKNE
-// piece), RFRM on the RightHand; Seed6: LHEE on the Hips, LKNE and LTOE on the LeftLowerLeg (a
-// track holds LTOE 261 and LMT5 1220 frames). Seed5: every marker right, the joints and lengths
-// off as from the trajectories (DISABLED_JointCentresAndLengthsFromTrajectories).
+// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 on main after the
+// merge of a symmetric bone's pieces by its turn, MergePiecesByTurn): markers on the wrong bone
+// Full41Seed1 1, Seed2 5, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 26.3, 13.5, 4.9,
+// 16.9 mm; worst length 3.0, 6.3, 2.2, 3.2 %. Seed3 is refused ("3 of 15 bones join it
+// nowhere"; until the sort in SplitUnattachedBones was mended it corrupted the heap there, so
+// the 42 markers on a wrong bone measured before may come from a corrupted run). Seed1: the head,
+// hidden whole (frames 1910-2002), is joined again, and the tree lacks the LeftHand (LeftLowerArm
+// 63 mm off). Seed2: RightFoot RMT5 on the Hips (the right leg barely turned all take: its distances
+// to the pelvis's markers vary 2.6-3.5 mm, under the rigid threshold; in the pelvis's frame its
+// residual is 3.5 times the pelvis markers', which the calibration now warns about), RHEE, RTOE
+// on the RightLowerLeg after the re-clustering, RFRM on the RightHand; Seed6: LHEE on the Hips
+// (moved there by MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every
+// marker right, the joints and lengths off as from the trajectories
+// (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();

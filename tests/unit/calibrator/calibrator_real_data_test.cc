@@ -21,7 +21,9 @@
 #include <set>
 #include <tuple>
 
+#include "calibrator/bone_motion.h"
 #include "calibrator/c3d_input.h"
+#include "calibrator/joint_estimation.h"
 #include "calibrator/calibration_report.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "services/formats/c3d.h"
@@ -269,6 +271,229 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   ExpectLongBonesMatchTheAsf(c->skeleton, AllLongBones());
 }
 
+
+// The ASF poser (real_recordings.h) on 01.asf and 01_01.amc: one pose per C3D frame, every bone
+// as long as 01.asf says in every frame (to 1 um: its directions are rounded), the body upright
+// (ASF y up) with the head above the feet.
+TEST(CalibratorRealLabelled, Cmu01AsfPosedByItsAmcKeepsItsBones) {
+  MOCAP_REQUIRE_REAL_DATA(asf, "cmu/subject01/01.asf");
+  MOCAP_REQUIRE_REAL_DATA(amc, "cmu/subject01/01_01.amc");
+  Result<std::vector<AsfPose>> poses = PoseAsf(asf, amc);
+  ASSERT_TRUE(poses.ok()) << poses.status().message();
+  EXPECT_EQ(poses->size(), 2751u);
+  const double inch = 0.0254 / 0.45;
+  for (const AsfPose& p : poses.value()) {
+    ASSERT_NEAR((p.at("lhumerus") - p.at("lclavicle")).norm(), 4.983 * inch, 1e-6);
+    ASSERT_NEAR((p.at("rfemur") - p.at("rhipjoint")).norm(), 7.43386 * inch, 1e-6);
+    ASSERT_NEAR((p.at("ltibia") - p.at("lfemur")).norm(), 7.49137 * inch, 1e-6);
+    ASSERT_GT(p.at("head").y() - p.at("ltibia").y(), 1.2);
+  }
+}
+
+// 01.asf posed by 01_01.amc in the C3D's world: the ASF's axes turned onto the C3D's (the proper
+// axis permutation, ASF y up = C3D z) and shifted, both chosen where the calibrated ankles agree
+// best with the ASF's (every 10th frame). Per frame the pose, empty where not posed.
+struct PosedAsf {
+  std::vector<AsfPose> frames;
+  double ankle_rms_m = 0;
+};
+
+PosedAsf PoseCmu01InTheC3d(const SkeletonCalibration& c) {
+  PosedAsf out;
+  Result<std::vector<AsfPose>> poses =
+      PoseAsf(testing::RealData("cmu/subject01/01.asf"),
+              testing::RealData("cmu/subject01/01_01.amc"));
+  if (!poses.ok()) {
+    ADD_FAILURE() << poses.status().message();
+    return out;
+  }
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;  // ours, ASF's
+  for (const auto& j : c.joints) {
+    const char* asf = j.bone == "LeftFoot" ? "ltibia" : j.bone == "RightFoot" ? "rtibia" : nullptr;
+    if (!asf) continue;
+    for (size_t f = 0; f < j.world.size() && f < poses->size(); f += 10)
+      if (IsPresent(j.world[f])) pairs.push_back({j.world[f], (*poses)[f].at(asf)});
+  }
+  if (pairs.empty()) {
+    ADD_FAILURE() << "no ankle to align 01.asf on";
+    return out;
+  }
+  Eigen::Matrix3d best_r = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d best_t = Eigen::Vector3d::Zero();
+  double best = std::numeric_limits<double>::infinity();
+  std::array<int, 3> perm = {0, 1, 2};
+  do {
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d r = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < 3; ++i) r(i, perm[i]) = (signs >> i) & 1 ? -1 : 1;
+      if (r.determinant() < 0) continue;
+      Eigen::Vector3d t = Eigen::Vector3d::Zero();
+      for (const auto& [ours, asf] : pairs) t += ours - r * asf;
+      t /= static_cast<double>(pairs.size());
+      double e = 0;
+      for (const auto& [ours, asf] : pairs) e += (ours - r * asf - t).squaredNorm();
+      e = std::sqrt(e / static_cast<double>(pairs.size()));
+      if (e < best) best = e, best_r = r, best_t = t;
+    }
+  } while (std::next_permutation(perm.begin(), perm.end()));
+  out.ankle_rms_m = best;
+  for (AsfPose pose : poses.value()) {
+    for (auto& [name, p] : pose) p = best_r * p + best_t;
+    out.frames.push_back(std::move(pose));
+  }
+  return out;
+}
+
+// The body's axes in frame f of the posed ASF: lateral towards the left hip, up (C3D z), forward.
+struct BodyAxes {
+  Eigen::Vector3d left, up, forward;
+};
+BodyAxes AxesOf(const AsfPose& pose) {
+  BodyAxes a;
+  a.up = Eigen::Vector3d::UnitZ();
+  a.left = pose.at("lhipjoint") - pose.at("rhipjoint");
+  a.left = (a.left - a.left.dot(a.up) * a.up).normalized();
+  a.forward = a.left.cross(a.up);
+  return a;
+}
+
+// Mean offset of a trajectory from a point of the posed ASF, every `step`-th frame: lateral
+// (positive outwards for `side` +1 left, -1 right), up, forward, and the mean distance (metres).
+Eigen::Vector4d OffsetFromAsf(const std::vector<Eigen::Vector3d>& world, const PosedAsf& asf,
+                              const std::string& asf_point, int side, int step = 10) {
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  int n = 0;
+  for (size_t f = 0; f < world.size() && f < asf.frames.size(); f += step) {
+    if (!IsPresent(world[f])) continue;
+    const BodyAxes a = AxesOf(asf.frames[f]);
+    const Eigen::Vector3d d = world[f] - asf.frames[f].at(asf_point);
+    sum += Eigen::Vector4d(side * d.dot(a.left), d.dot(a.up), d.dot(a.forward), d.norm());
+    ++n;
+  }
+  return n > 0 ? Eigen::Vector4d(sum / n) : Eigen::Vector4d::Constant(std::nan(""));
+}
+
+std::string Mm(const Eigen::Vector4d& v) {
+  char text[128];
+  std::snprintf(text, sizeof text, "lateral %+5.0f up %+5.0f forward %+5.0f (|d| %4.0f) mm",
+                v[0] * 1000, v[1] * 1000, v[2] * 1000, v[3] * 1000);
+  return text;
+}
+
+// The calibrated joint centres against 01.asf's, and what places the shoulders: each shoulder
+// solved alone between markers named by label, in the parent frames a shoulder girdle suggests.
+TEST(CalibratorRealLabelled, DISABLED_Cmu0101JointCentresAgainstThePosedAsf) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  std::cout << TreeWithLabels(c.value(), file->labels);
+  const PosedAsf asf = PoseCmu01InTheC3d(c.value());
+  ASSERT_FALSE(asf.frames.empty());
+  std::cout << "ankles aligned within " << asf.ankle_rms_m * 1000 << " mm RMS\n";
+  EXPECT_LT(asf.ankle_rms_m, 0.04);
+  for (const auto& j : c->summary.local_frames.one_axis.joints)
+    std::cout << "one axis " << j.parent << "-" << j.bone << ": spreads "
+              << (j.spread_rad * 180 / M_PI).transpose() << " deg, freedom " << j.freedom
+              << (j.one_axis ? ", placed, moved " : ", not placed ") << j.shift_m * 1000
+              << " mm\n";
+  ExpectLongBonesMatchTheAsf(c->skeleton, {});
+  const std::map<std::string, std::string> asf_of = {
+      {"LeftUpperLeg", "lhipjoint"}, {"RightUpperLeg", "rhipjoint"}, {"LeftLowerLeg", "lfemur"},
+      {"RightLowerLeg", "rfemur"},   {"LeftFoot", "ltibia"},          {"RightFoot", "rtibia"},
+      {"LeftUpperArm", "lclavicle"}, {"RightUpperArm", "rclavicle"}, {"LeftLowerArm", "lhumerus"},
+      {"RightLowerArm", "rhumerus"}, {"Head", "lowerneck"}};
+  for (const auto& j : c->joints) {
+    const auto it = asf_of.find(j.bone);
+    if (it == asf_of.end()) continue;
+    const int side = j.bone.rfind("Left", 0) == 0 ? 1 : -1;
+    std::cout << j.parent << "-" << j.bone << " vs " << it->second << ": "
+              << Mm(OffsetFromAsf(j.world, asf, it->second, side)) << "\n";
+  }
+  std::map<std::string, int> marker;
+  for (size_t m = 0; m < file->labels.size(); ++m) marker[file->labels[m]] = static_cast<int>(m);
+  const LabelledSequence& seq = file->sequence;
+  // Where the markers sit from the ASF's joints (the acromion marker above the shoulder).
+  for (const auto& [label, point, side] :
+       std::vector<std::tuple<std::string, std::string, int>>{{"LSHO", "lclavicle", 1},
+                                                              {"RSHO", "rclavicle", -1},
+                                                              {"LELB", "lhumerus", 1},
+                                                              {"RELB", "rhumerus", -1},
+                                                              {"CLAV", "thorax", 1}})
+    std::cout << label << " from 01.asf's " << point << ": "
+              << Mm(OffsetFromAsf(seq.positions[marker.at(label)], asf, point, side)) << "\n";
+  // A shoulder solved alone: parent markers, child markers.
+  auto solve = [&](const LabelledSequence& s, const std::vector<int>& parent,
+                   const std::vector<int>& child) {
+    const BoneMotion a = EstimateBoneMotion(s, parent);
+    const BoneMotion b = EstimateBoneMotion(s, child);
+    JointEstimationOptions o;
+    const JointEstimate initial = SolveJoint(s, a, b, SampleFrames(s, o.sample_frames, o.seed), o);
+    return SolveJointAllFrames(s, a, b, o, initial);
+  };
+  // The mean distance of a shoulder from the calibrated elbow: the humerus it would give.
+  auto humerus = [&](const std::vector<Eigen::Vector3d>& shoulder, const std::string& arm) {
+    for (const auto& j : c->joints)
+      if (j.bone == arm) {
+        double sum = 0;
+        int n = 0;
+        for (size_t f = 0; f < shoulder.size() && f < j.world.size(); f += 10)
+          if (IsPresent(shoulder[f]) && IsPresent(j.world[f]))
+            sum += (shoulder[f] - j.world[f]).norm(), ++n;
+        return n > 0 ? sum / n : std::nan("");
+      }
+    return std::nan("");
+  };
+  auto ids = [&](const std::vector<std::string>& labels) {
+    std::vector<int> out;
+    for (const auto& l : labels) out.push_back(marker.at(l));
+    return out;
+  };
+  const std::vector<std::string> trunk = {"C7", "T10", "CLAV", "STRN", "RBAC", "LFWT",
+                                          "RFWT", "LBWT", "RBWT"};
+  for (const char* side : {"L", "R"}) {
+    const std::string s(side);
+    const int sign = s == "L" ? 1 : -1;
+    const std::string shoulder = s == "L" ? "lclavicle" : "rclavicle";
+    const std::string forearm = s == "L" ? "LeftLowerArm" : "RightLowerArm";
+    const std::vector<int> arm = ids({s + "UPA", s + "ELB"});
+    std::vector<std::pair<std::string, std::vector<std::string>>> frames = {
+        {"whole trunk", trunk},
+        {"chest C7 T10 CLAV STRN RBAC", {"C7", "T10", "CLAV", "STRN", "RBAC"}},
+        {"waist", {"LFWT", "RFWT", "LBWT", "RBWT"}}};
+    for (const auto& [what, labels] : frames) {
+      const JointEstimate j = solve(seq, ids(labels), arm);
+      std::cout << s << " shoulder in the " << what << "'s frame, cost " << j.cost_m * 1000
+                << " mm: " << Mm(OffsetFromAsf(j.world, asf, shoulder, sign)) << ", to the elbow "
+                << humerus(j.world, forearm) * 1000 << " mm\n";
+    }
+    // The acromion marker's girdle: the trunk's orientation, carried by the acromion marker.
+    LabelledSequence girdle = seq;
+    const BoneMotion whole = EstimateBoneMotion(seq, ids(trunk));
+    const int acromion = marker.at(s + "SHO");
+    std::vector<int> virtual_markers;
+    for (int k = 0; k < 4; ++k) {
+      std::vector<Eigen::Vector3d> trajectory(seq.frame_count, MissingPoint());
+      for (int f = 0; f < seq.frame_count; ++f)
+        if (whole.valid[f] && seq.present(acromion, f))
+          trajectory[f] = seq.positions[acromion][f] +
+                          (k == 0 ? Eigen::Vector3d::Zero()
+                                  : Eigen::Vector3d(0.1 * whole.world_from_local[f].linear().col(
+                                                              k - 1)));
+      girdle.positions.push_back(std::move(trajectory));
+      virtual_markers.push_back(girdle.marker_count() - 1);
+    }
+    const JointEstimate j = solve(girdle, virtual_markers, arm);
+    std::cout << s << " shoulder in the trunk's orientation at " << s << "SHO, cost "
+              << j.cost_m * 1000 << " mm: " << Mm(OffsetFromAsf(j.world, asf, shoulder, sign))
+              << ", to the elbow " << humerus(j.world, forearm) * 1000 << " mm\n";
+    const JointEstimate k = solve(seq, ids(trunk), ids({s + "UPA", s + "ELB", s + "SHO"}));
+    std::cout << s << " shoulder with " << s << "SHO on the arm, cost " << k.cost_m * 1000
+              << " mm: " << Mm(OffsetFromAsf(k.world, asf, shoulder, sign)) << ", to the elbow "
+              << humerus(k.world, forearm) * 1000 << " mm\n";
+  }
+}
 
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
 // labelling drops the ghost RBAC-1), its trunk one bone.

@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <optional>
 #include <random>
 
@@ -96,6 +100,109 @@ const SkeletonCalibration* Cmu0101FromClouds(const std::string& path) {
     return nullptr;
   }
   return &calibrated->value();
+}
+
+namespace {
+
+struct AsfBone {
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+  double length = 0;
+  Eigen::Matrix3d axis = Eigen::Matrix3d::Identity();  // C: the bone's local axes
+  std::vector<std::string> dof;
+};
+
+// XYZ Euler angles as ASF and AMC mean them (degrees): rotate about x first.
+Eigen::Matrix3d EulerXyz(double x_deg, double y_deg, double z_deg) {
+  const double k = M_PI / 180;
+  return (Eigen::AngleAxisd(z_deg * k, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(y_deg * k, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(x_deg * k, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+}  // namespace
+
+Result<std::vector<AsfPose>> PoseAsf(const std::filesystem::path& asf,
+                                     const std::filesystem::path& amc) {
+  std::ifstream asf_in(asf), amc_in(amc);
+  if (!asf_in || !amc_in)
+    return NotFound("cannot open " + asf.string() + " or " + amc.string());
+  std::map<std::string, AsfBone> bones;
+  std::map<std::string, std::vector<std::string>> children;
+  std::string line, section, name;
+  AsfBone bone;
+  while (std::getline(asf_in, line)) {
+    std::istringstream t(line);
+    std::string key;
+    if (!(t >> key) || key[0] == '#') continue;
+    if (key[0] == ':') {
+      section = key;
+      continue;
+    }
+    if (section == ":bonedata") {
+      if (key == "begin") bone = AsfBone{};
+      else if (key == "end") bones[name] = bone;
+      else if (key == "name") t >> name;
+      else if (key == "direction")
+        t >> bone.direction.x() >> bone.direction.y() >> bone.direction.z();
+      else if (key == "length") t >> bone.length;
+      else if (key == "axis") {
+        double x = 0, y = 0, z = 0;
+        t >> x >> y >> z;
+        bone.axis = EulerXyz(x, y, z);
+      } else if (key == "dof") {
+        for (std::string d; t >> d;) bone.dof.push_back(d);
+      }
+    } else if (section == ":hierarchy" && key != "begin" && key != "end") {
+      for (std::string child; t >> child;) children[key].push_back(child);
+    }
+  }
+  const double metres = 0.0254 / 0.45;
+  std::vector<AsfPose> poses;
+  std::map<std::string, std::vector<double>> frame;
+  auto pose = [&] {
+    if (frame.empty()) return;
+    AsfPose out;
+    std::map<std::string, Eigen::Matrix3d> orientation;
+    const std::vector<double> root = frame["root"];
+    if (root.size() < 6) return;
+    out["root"] = Eigen::Vector3d(root[0], root[1], root[2]) * metres;
+    orientation["root"] = EulerXyz(root[3], root[4], root[5]);
+    std::vector<std::string> todo = {"root"};
+    while (!todo.empty()) {
+      const std::string parent = todo.back();
+      todo.pop_back();
+      for (const std::string& child : children[parent]) {
+        const AsfBone& b = bones[child];
+        double angle[3] = {0, 0, 0};
+        const std::vector<double>& values = frame[child];
+        for (size_t d = 0; d < b.dof.size() && d < values.size(); ++d)
+          if (b.dof[d].size() == 2 && b.dof[d][0] == 'r') angle[b.dof[d][1] - 'x'] = values[d];
+        const Eigen::Matrix3d local = orientation[parent] * b.axis *
+                                      EulerXyz(angle[0], angle[1], angle[2]) *
+                                      b.axis.transpose();
+        orientation[child] = local;
+        out[child] = out[parent] + b.length * metres * (local * b.direction);
+        todo.push_back(child);
+      }
+    }
+    poses.push_back(std::move(out));
+  };
+  while (std::getline(amc_in, line)) {
+    std::istringstream t(line);
+    std::string key;
+    if (!(t >> key) || key[0] == '#' || key[0] == ':') continue;
+    if (std::all_of(key.begin(), key.end(), [](char ch) { return std::isdigit(ch); })) {
+      pose();
+      frame.clear();
+      continue;
+    }
+    std::vector<double>& values = frame[key];
+    for (double v; t >> v;) values.push_back(v);
+  }
+  pose();
+  if (poses.empty()) return InvalidArgument(amc.string() + ": no frame posed");
+  return poses;
 }
 
 }  // namespace mocap::calibrator

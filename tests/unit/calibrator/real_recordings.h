@@ -2,9 +2,11 @@
 // file's trajectories with the identities its labels give (to test the steps after labelling on
 // their own; the calibrator itself never sees labels), its clouds with the points of every frame
 // shuffled (the whole pipeline as a user runs it), what a calibration found printed by label, and
-// CMU 01_01 calibrated once per run.
+// CMU 01_01 calibrated once per run, and the skeleton Vicon fitted to its subject (01.asf) posed by
+// Vicon's solved angles (01_01.amc) to compare joint centres with.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -39,5 +41,13 @@ void ExpectMarkersOnBones(const SkeletonCalibration& c, const std::vector<std::s
 // 01_01 calibrated from its points shuffled in every frame (seed 101), once per run: the tests
 // that read it share the one calibration. nullptr (and a test failure) when it fails.
 const SkeletonCalibration* Cmu0101FromClouds(const std::string& path);
+
+// An ASF skeleton posed by an AMC file (Acclaim's formats, as CMU's database writes them): per AMC
+// frame (the k-th one, C3D frame k), the far end of every ASF bone by its name ("lclavicle" ends
+// at the shoulder, "lhumerus" at the elbow, "lfemur" at the knee), in metres in the ASF's own
+// axes (y up; PROVENANCE.md: metres = length / 0.45 * 0.0254), and "root" for the root's place.
+using AsfPose = std::map<std::string, Eigen::Vector3d>;
+Result<std::vector<AsfPose>> PoseAsf(const std::filesystem::path& asf,
+                                     const std::filesystem::path& amc);
 
 }  // namespace mocap::calibrator

@@ -252,12 +252,14 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 // +8 %), humeri 306 and 337 mm (+9 %, +14 %; 357 and 368 before the one-axis rule), radii not
 // measured (the wrists barely move: no hand bone, so no wrist joint). Against Vicon's own joint
 // centres (01.asf posed by 01_01.amc every 50th frame, ASF y up = C3D z, aligned on the ankles,
-// which then agree within 10-28 mm): the hips 35 and 19 mm high and 37 and 24 mm forward, the
-// knees 75 and 68 mm lateral (no knee passes the hinge test: its second rotation spread is 0.39
+// which then agree within 10-28 mm): the hips 35 and 19 mm high and 37 and 24 mm behind (first
+// written "forward": that script took up x left for forward), the knees 75 and 68 mm lateral (no knee passes the hinge test: its second rotation spread is 0.39
 // and 0.43 of its first, the thighs and shanks being framed by two markers and joint centres),
 // the elbows 56 and 58 mm lateral, the shoulders 57 and 54 mm lateral (in the plane of their
 // elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
-// structure's or the naming's.
+// structure's or the naming's. Every 10th frame from the labels
+// (DISABLED_Cmu0101JointCentresAgainstThePosedAsf): hips 36 / 31 mm high and 33 / 28 behind,
+// shoulders 32 / 33 high, elbows 61 / 58 lateral (where the lateral epicondyle marker is: 60 / 64).
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -546,7 +548,7 @@ TEST(CalibratorReal, Cmu0101TibiasMatchTheAsfAndTheShouldersStayOnTheirAxis) {
 // Not met (2026-12-15, from shuffled clouds; the same from the file's labels): femurs 454 and
 // 452 mm (+12 %, +8 %), humeri 306 and 337 mm (+9 %, +14 %), radii not measured (no hand bone).
 // Against 01.asf posed by 01_01.amc (every 50th frame, ASF y up = C3D z, aligned on the ankles)
-// the hips are 35 and 19 mm high and 37 and 24 mm forward, the shoulders 27 and 28 mm high: each
+// the hips are 35 and 19 mm high and 37 and 24 mm behind, the shoulders 27 and 28 mm high: each
 // centre lies too far from its child's markers. The hips' parent frame decides much of it: in
 // the whole trunk's frame they are 53 and 45 mm high (thighs 471 mm), in the pelvis piece's
 // (local_joint_frames.h) 35 and 19. A parent frame that turns against the child's swing (a

@@ -259,7 +259,11 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 // elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
 // structure's or the naming's. Every 10th frame from the labels
 // (DISABLED_Cmu0101JointCentresAgainstThePosedAsf): hips 36 / 31 mm high and 33 / 28 behind,
-// shoulders 32 / 33 high, elbows 61 / 58 lateral (where the lateral epicondyle marker is: 60 / 64).
+// shoulders 32 / 29 high and 62 / 20 lateral, elbows 61 / 23 lateral: the left one where its
+// lateral epicondyle marker is (60 / 64 mm lateral), the prior's place, the right one a hinge
+// placed by the line from the shoulder to its forearm markers' centroid (joint_estimation.h,
+// place_leaf_hinges; it was 58 mm lateral, its shoulder 55; the left elbow's freedom, 0.51,
+// fails the hinge test).
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);

@@ -501,6 +501,30 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101JointCentresAgainstThePosedAsf) {
   }
 }
 
+// The right elbow, a hinge whose forearm has no hand bone, placed on its axis by the line from the
+// shoulder to the forearm markers' centroid (joint_estimation.h, place_leaf_hinges): 23 mm
+// lateral of 01.asf's elbow, where the fit's prior left it at its lateral epicondyle marker, 58
+// mm. Its shoulder, put in the elbow's plane by the one-axis rule, follows: 20 mm lateral, was 55.
+TEST(CalibratorRealLabelled, Cmu0101RightElbowComesMedialOfItsEpicondyleMarker) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const PosedAsf asf = PoseCmu01InTheC3d(c.value());
+  ASSERT_FALSE(asf.frames.empty());
+  int found = 0;
+  for (const auto& j : c->joints) {
+    if (j.bone != "RightLowerArm" && j.bone != "RightUpperArm") continue;
+    const Eigen::Vector4d d =
+        OffsetFromAsf(j.world, asf, j.bone == "RightLowerArm" ? "rhumerus" : "rclavicle", -1);
+    std::cout << j.bone << ": " << Mm(d) << "\n";
+    EXPECT_LT(std::abs(d[0]), 0.035) << j.bone;
+    ++found;
+  }
+  EXPECT_EQ(found, 2);
+}
+
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the
 // labelling drops the ghost RBAC-1), its trunk one bone.
 TEST(CalibratorReal, Cmu0101GivesANamedHumanoidFromClouds) {

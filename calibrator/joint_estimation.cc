@@ -635,15 +635,6 @@ double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
 
 namespace {
 
-// The centroid of the markers of `markers` seen in frame f, MissingPoint() when none is.
-Eigen::Vector3d MarkerCentroid(const LabelledSequence& s, const std::vector<int>& markers, int f) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  int n = 0;
-  for (int m : markers)
-    if (s.present(m, f)) sum += s.positions[m][f], ++n;
-  return n > 0 ? Eigen::Vector3d(sum / n) : MissingPoint();
-}
-
 // A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
 // A joint is taken for a hinge when the child's markers leave its centre free along one
 // direction and that direction is its main rotation axis (FreeDirection; the spread of the
@@ -670,9 +661,7 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
         ++distal_count;
       }
     }
-    // A leaf (a forearm without a hand) has no distal joint: its markers' centroid stands for
-    // its far end.
-    if (proximal < 0 || distal_count > 1 || (distal_count == 0 && !o.place_leaf_hinges)) continue;
+    if (proximal < 0 || distal_count != 1) continue;
     std::vector<int> frames;
     for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
       if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
@@ -705,13 +694,12 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
     // elbows 4-7 mm high along the axis, every frame 1-2 mm.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;
+    const auto& wd = joints[distal].world;
     double shift_sum = 0, weight_sum = 0;
     for (int f : frames) {
-      const Eigen::Vector3d far_end = distal >= 0 ? joints[distal].world[f]
-                                                  : MarkerCentroid(s, bones[b].markers, f);
-      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(far_end)) continue;
+      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
       const Eigen::Isometry3d local = fa.world_from_local[f].inverse();
-      const Eigen::Vector3d p = local * wp[f], d2 = local * far_end - p;
+      const Eigen::Vector3d p = local * wp[f], d2 = local * wd[f] - p;
       const Eigen::Vector3d w0 = solved - p;
       const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
       const double denom = cc - bb * bb;

@@ -66,12 +66,6 @@ struct JointEstimationOptions {
   // A frame places a hinge centre on its axis by the limb line P-D (the neighbouring joints)
   // only when the line is this far from parallel to the axis (sin^2 of their angle).
   double min_hinge_line_angle_sin2 = 0.25;
-  // Whether a hinge whose child has no joint of its own (a forearm without a hand) is placed on
-  // its axis too, by the line from its parent joint to the child's markers' centroid. Without
-  // it the fit's prior leaves such an elbow at its lateral epicondyle marker: CMU 01_01's right
-  // elbow 58 mm lateral of 01.asf's, 23 mm with it (the left one fails the hinge test, freedom
-  // 0.51); the studio's bodies, whose forearms carry hands, are unchanged.
-  bool place_leaf_hinges = true;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
   // Whether a rigid leaf bone attached to a bone of one or two markers (a foot to a shin)
@@ -140,8 +134,7 @@ struct SkeletonStructure {
 // the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
 // `max_cost_m` stay out. A hinge (the child's markers leave the centre free along the main
 // rotation axis) has its centre put where its axis passes the line between its neighbouring
-// joints (the plane the limb bends in; for a child without a joint of its own, its parent joint
-// and the child's markers' centroid), averaged over every frame. A rigid leaf on a bone of one or two markers (a foot on a
+// joints (the plane the limb bends in), averaged over every frame. A rigid leaf on a bone of one or two markers (a foot on a
 // shin) carries its joint in its own frame, fitted to the parent's own markers.
 struct GrownStructure {
   int root = -1;

@@ -28,6 +28,3 @@ mocap_add_test(NAME calibrator_one_axis_joints_test SOURCES one_axis_joints_test
 
 mocap_add_test(NAME calibrator_joint_bound_test SOURCES joint_bound_test.cc
   LIBS mocap_calibrator mocap_calibrator_test_data)
-
-mocap_add_test(NAME calibrator_leaf_hinge_test SOURCES leaf_hinge_test.cc
-  LIBS mocap_calibrator)

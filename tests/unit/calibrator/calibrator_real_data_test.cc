@@ -259,11 +259,7 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 // elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
 // structure's or the naming's. Every 10th frame from the labels
 // (DISABLED_Cmu0101JointCentresAgainstThePosedAsf): hips 36 / 31 mm high and 33 / 28 behind,
-// shoulders 32 / 29 high and 62 / 20 lateral, elbows 61 / 23 lateral: the left one where its
-// lateral epicondyle marker is (60 / 64 mm lateral), the prior's place, the right one a hinge
-// placed by the line from the shoulder to its forearm markers' centroid (joint_estimation.h,
-// place_leaf_hinges; it was 58 mm lateral, its shoulder 55; the left elbow's freedom, 0.51,
-// fails the hinge test).
+// shoulders 32 / 33 high, elbows 61 / 58 lateral (where the lateral epicondyle marker is: 60 / 64).
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -499,30 +495,6 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101JointCentresAgainstThePosedAsf) {
               << " mm: " << Mm(OffsetFromAsf(k.world, asf, shoulder, sign)) << ", to the elbow "
               << humerus(k.world, forearm) * 1000 << " mm\n";
   }
-}
-
-// The right elbow, a hinge whose forearm has no hand bone, placed on its axis by the line from the
-// shoulder to the forearm markers' centroid (joint_estimation.h, place_leaf_hinges): 23 mm
-// lateral of 01.asf's elbow, where the fit's prior left it at its lateral epicondyle marker, 58
-// mm. Its shoulder, put in the elbow's plane by the one-axis rule, follows: 20 mm lateral, was 55.
-TEST(CalibratorRealLabelled, Cmu0101RightElbowComesMedialOfItsEpicondyleMarker) {
-  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
-  Result<LabelledFile> file = LabelledFromFile(path);
-  ASSERT_TRUE(file.ok()) << file.status().message();
-  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  const PosedAsf asf = PoseCmu01InTheC3d(c.value());
-  ASSERT_FALSE(asf.frames.empty());
-  int found = 0;
-  for (const auto& j : c->joints) {
-    if (j.bone != "RightLowerArm" && j.bone != "RightUpperArm") continue;
-    const Eigen::Vector4d d =
-        OffsetFromAsf(j.world, asf, j.bone == "RightLowerArm" ? "rhumerus" : "rclavicle", -1);
-    std::cout << j.bone << ": " << Mm(d) << "\n";
-    EXPECT_LT(std::abs(d[0]), 0.035) << j.bone;
-    ++found;
-  }
-  EXPECT_EQ(found, 2);
 }
 
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the

@@ -1,11 +1,11 @@
 #include "calibrator/track_pieces.h"
 
-#include <Eigen/LU>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <tuple>
+
+#include "calibrator/bone_motion.h"
 
 namespace mocap::calibrator {
 namespace {
@@ -375,17 +375,7 @@ double TurnAngle(const LabelledSequence& seq, const std::vector<int>& from,
     const Eigen::Vector3d u = (x[1] - x[0]).normalized(), w = (y[1] - y[0]).normalized();
     return std::acos(std::clamp(u.dot(w), -1.0, 1.0));
   }
-  Eigen::Vector3d cx = Eigen::Vector3d::Zero(), cy = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < x.size(); ++i) {
-    cx += x[i] / static_cast<double>(x.size());
-    cy += y[i] / static_cast<double>(y.size());
-  }
-  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < x.size(); ++i) h += (y[i] - cy) * (x[i] - cx).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  const Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+  const Eigen::Matrix3d r = FitRigidTransform(x, y).linear();
   return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
 }
 

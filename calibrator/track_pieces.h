@@ -129,8 +129,7 @@ int MergePiecesByPartner(const DistanceVariation& variation, double rigid_std_m,
 // labelling bridged such a gap itself (no track of a group seen for `min_hidden_s` or more, all
 // of them seen on both sides), it took the same tie, and the tails after the gap go to the
 // tracks by the same test (distances within `radius_m` instead of the shape's means, the turn at
-// most `max_rejoin_turn_rad`). Returns the
-// tracks merged away and the tracks whose tails changed.
+// most `max_rejoin_turn_rad`). Returns the tracks merged away and the tracks whose tails changed.
 int MergePiecesByTurn(const DistanceVariation& variation, double rigid_std_m,
                       const TrackPieceOptions& options, LabelledSequence* sequence);
 

@@ -465,12 +465,12 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   for (const Join& j : candidates) {
     if (touched[j.a] || touched[j.b]) continue;
     if (ambiguous(j)) continue;
-    if (o_.wait_for_rivals_over_frames) {
-      const Evidence e = Agreement(j.a, j.b);
-      if (RivalFitsAsWell(j.a, j.b, e, e.error) || RivalFitsAsWell(j.b, j.a, e, e.error)) continue;
-    }
+    const Evidence e = Agreement(j.a, j.b);
+    if (o_.wait_for_rivals_over_frames &&
+        (RivalFitsAsWell(j.a, j.b, e, e.error) || RivalFitsAsWell(j.b, j.a, e, e.error)))
+      continue;
     touched[j.a] = touched[j.b] = 1;
-    DropSharedSamples(j.a, j.b, Agreement(j.a, j.b));
+    DropSharedSamples(j.a, j.b, e);
     Merge(j.a, j.b);
     ++made;
   }

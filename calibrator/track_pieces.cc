@@ -164,6 +164,12 @@ struct PieceGroups {
     while (root[i] != i) i = root[i];
     return i;
   }
+  // Puts the group of root `from` into the group of root `into`.
+  void Join(int into, int from) {
+    root[from] = into;
+    members[into].insert(members[into].end(), members[from].begin(), members[from].end());
+    members[from].clear();
+  }
 };
 
 // How well the triangle (a, p, q) matches (b, r, t) with a->b, p->r, q->t: the worst difference
@@ -292,11 +298,7 @@ int MergeCandidates(std::vector<std::pair<double, std::pair<int, int>>> candidat
     for (int x : groups.members[ra])
       for (int y : groups.members[rb]) all_apart = all_apart && apart[x * n + y];
     if (!all_apart) continue;
-    const int into = std::min(ra, rb), from = std::max(ra, rb);
-    groups.root[from] = into;
-    groups.members[into].insert(groups.members[into].end(), groups.members[from].begin(),
-                                groups.members[from].end());
-    groups.members[from].clear();
+    groups.Join(std::min(ra, rb), std::max(ra, rb));
     ++merges;
   }
   if (merges == 0) return 0;
@@ -325,11 +327,7 @@ std::vector<std::vector<int>> RigidGroups(const DistanceVariation& v, double rig
           !(v.stddev(a, b) <= rigid_std))
         continue;
       const int ra = groups.Find(a), rb = groups.Find(b);
-      if (ra == rb) continue;
-      groups.root[rb] = ra;
-      groups.members[ra].insert(groups.members[ra].end(), groups.members[rb].begin(),
-                                groups.members[rb].end());
-      groups.members[rb].clear();
+      if (ra != rb) groups.Join(ra, rb);
     }
   std::vector<std::vector<int>> out;
   for (int r = 0; r < spans.n; ++r)
@@ -379,6 +377,26 @@ double TurnAngle(const LabelledSequence& seq, const std::vector<int>& from,
   return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
 }
 
+// The least turn over the maps tried, the map that gives it and the next least turn: the map is
+// taken when it turns the bone at most some angle and every other map clearly more.
+struct LeastTurn {
+  double best = std::numeric_limits<double>::infinity();
+  double next = std::numeric_limits<double>::infinity();
+  std::vector<int> map;
+  void Offer(double turn, const std::vector<int>& candidate) {
+    if (turn < best) {
+      next = best;
+      best = turn;
+      map = candidate;
+    } else {
+      next = std::min(next, turn);
+    }
+  }
+  bool Clear(double max_turn_rad, double min_margin_rad) const {
+    return best <= max_turn_rad && next - best >= min_margin_rad;
+  }
+};
+
 // Whether the map from[i] -> to[i] keeps the bone's shape: every pair of `from` seen together
 // keeps its mean distance in `to` (within three standard deviations of the difference, at least
 // 2 mm, at most `radius_m`), and at least one pair is.
@@ -415,28 +433,21 @@ void TurnCandidates(const DistanceVariation& v, const TrackPieceOptions& options
   const std::vector<int>& small = forward ? before : after;
   std::vector<int> large = forward ? after : before;
   std::sort(large.begin(), large.end());
-  double best = std::numeric_limits<double>::infinity(), next = best;
-  std::vector<int> best_image, image(small.size());
+  LeastTurn least;
+  std::vector<int> image(small.size());
   do {
     // The map of `small` onto the first of `large` (each map comes up once per order of the rest).
     std::copy(large.begin(), large.begin() + small.size(), image.begin());
     const std::vector<int>& from = forward ? small : image;
     const std::vector<int>& to = forward ? image : small;
-    if (image == best_image || !KeepsShape(v, options.radius_m, from, to)) continue;
+    if (image == least.map || !KeepsShape(v, options.radius_m, from, to)) continue;
     const double turn = TurnAngle(seq, from, to, fa, fb);
-    if (std::isnan(turn)) continue;
-    if (turn < best) {
-      next = best;
-      best = turn;
-      best_image = image;
-    } else {
-      next = std::min(next, turn);
-    }
+    if (!std::isnan(turn)) least.Offer(turn, image);
   } while (std::next_permutation(large.begin(), large.end()));
-  if (!(best <= options.max_turn_rad) || next - best < options.min_turn_margin_rad) return;
+  if (!least.Clear(options.max_turn_rad, options.min_turn_margin_rad)) return;
   for (size_t i = 0; i < small.size(); ++i) {
-    const int a = small[i], b = best_image[i];
-    candidates->push_back({best, {std::min(a, b), std::max(a, b)}});
+    const int a = small[i], b = least.map[i];
+    candidates->push_back({least.best, {std::min(a, b), std::max(a, b)}});
   }
 }
 
@@ -468,23 +479,15 @@ int RejoinAcrossHiddenGap(const TrackPieceOptions& options, const std::vector<in
   const int fa = PoseFrame(*seq, group, gap_from - 1, window, true);
   const int fb = PoseFrame(*seq, group, gap_to, window, false);
   std::vector<int> tails = group;  // tails[i]: the track whose tail group[i] takes
-  double best = std::numeric_limits<double>::infinity(), next = best;
-  std::vector<int> best_tails;
+  LeastTurn least;
   do {
     if (!KeepsRigidShape(*seq, group, tails, fa, fb, options.radius_m)) continue;
     const double turn = TurnAngle(*seq, group, tails, fa, fb);
-    if (std::isnan(turn)) continue;
-    if (turn < best) {
-      next = best;
-      best = turn;
-      best_tails = tails;
-    } else {
-      next = std::min(next, turn);
-    }
+    if (!std::isnan(turn)) least.Offer(turn, tails);
   } while (std::next_permutation(tails.begin(), tails.end()));
-  if (best_tails.empty() || best_tails == group || !(best <= options.max_rejoin_turn_rad) ||
-      next - best < options.min_turn_margin_rad)
+  if (least.map == group || !least.Clear(options.max_rejoin_turn_rad, options.min_turn_margin_rad))
     return 0;
+  const std::vector<int>& best_tails = least.map;
   std::vector<std::vector<Eigen::Vector3d>> cut(group.size());
   for (size_t i = 0; i < group.size(); ++i)
     cut[i].assign(seq->positions[group[i]].begin() + gap_to, seq->positions[group[i]].end());

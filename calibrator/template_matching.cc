@@ -465,15 +465,15 @@ constexpr double kMinHeadForwardOfShoulders = 0.002;
 
 // The sides from the shoulders' frame (a body without a pelvis, or one whose feet and head across
 // the Hips' up give nothing): the elbows first, else the head; each limb pair then checked
-// against left = up x forward. Returns false (and says so) where neither cue holds.
-bool FixHandednessFromShoulders(const TreeGeometry& g, std::vector<std::string>* names,
+// against left = up x forward. Where neither cue holds the sides stay as matched, with a note.
+void FixHandednessFromShoulders(const TreeGeometry& g, std::vector<std::string>* names,
                                 std::vector<std::string>* notes) {
   const ShoulderFrame f = FacingFromShoulders(g, *names);
   if (!f.valid) {
     notes->push_back(
         "left/right: no two shoulders with a head between them to tell the facing direction; "
         "sides kept as matched");
-    return false;
+    return;
   }
   int forward = 0, backward = 0;
   for (double flex : f.elbow_flex) {
@@ -493,10 +493,9 @@ bool FixHandednessFromShoulders(const TreeGeometry& g, std::vector<std::string>*
     notes->push_back(
         "left/right: elbows straight and the head's markers over its joint: nothing tells the "
         "facing direction; sides kept as matched");
-    return false;
+    return;
   }
   SwapMirroredLimbs(f.up.cross(sign * f.forward), g, names);
-  return true;
 }
 
 // Swaps Left/Right names where the geometry says the matcher picked the mirror image.

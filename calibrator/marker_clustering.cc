@@ -551,6 +551,107 @@ std::vector<int> TracksOffTheirFrame(const LabelledSequence& sequence,
   return off;
 }
 
+namespace {
+
+FrameFollowing FollowFrameOn(const LabelledSequence& s, const std::vector<int>& bone, int track) {
+  const double inf = std::numeric_limits<double>::infinity();
+  FrameFollowing out;
+  out.residual_m = out.members_m = inf;
+  if (bone.size() < 3) return out;
+  out.residual_m = ResidualInMotion(s, EstimateBoneMotion(s, bone), track);
+  // A bone of three leaves no frame of two others to measure its members in, and their residual
+  // in the frame of all three is no measure of a track's there (the exact leg: a heel that is
+  // on a shank of three leaves 2.4-2.6 times its members' unbiased residual in its frame).
+  if (bone.size() < 4) return out;
+  std::vector<double> own;
+  for (size_t i = 0; i < bone.size(); ++i) {
+    std::vector<int> others = bone;
+    others.erase(others.begin() + static_cast<long>(i));
+    if (const double r = ResidualInMotion(s, EstimateBoneMotion(s, others), bone[i]);
+        std::isfinite(r))
+      own.push_back(r);
+  }
+  if (own.size() < 3) return out;
+  std::nth_element(own.begin(), own.begin() + own.size() / 2, own.end());
+  out.members_m = own[own.size() / 2];
+  return out;
+}
+
+}  // namespace
+
+FrameFollowing FollowFrame(const LabelledSequence& sequence, const std::vector<int>& bone,
+                           int track, int frames) {
+  return FollowFrameOn(EvenlySpreadFrames(sequence, frames), bone, track);
+}
+
+std::vector<OffFramePlacement> PlaceTracksOffTheirFrame(
+    const LabelledSequence& sequence, const MarkerClusteringOptions& options,
+    const std::vector<std::vector<int>>& candidates_of_bone,
+    std::vector<std::vector<int>>* bones) {
+  std::vector<OffFramePlacement> out;
+  std::vector<double> ratio;
+  const std::vector<int> off = TracksOffTheirFrame(sequence, options, *bones, &ratio);
+  if (off.empty()) return out;
+  const LabelledSequence s = EvenlySpreadFrames(sequence, options.union_fit_frames);
+  for (size_t i = 0; i < off.size(); ++i) {
+    OffFramePlacement p;
+    p.track = off[i];
+    p.ratio_here = ratio[i];
+    for (size_t b = 0; b < bones->size() && p.from_bone < 0; ++b)
+      if (std::find((*bones)[b].begin(), (*bones)[b].end(), p.track) != (*bones)[b].end())
+        p.from_bone = static_cast<int>(b);
+    if (p.from_bone < 0 || p.from_bone >= static_cast<int>(candidates_of_bone.size())) continue;
+    for (int c : candidates_of_bone[p.from_bone]) {
+      if (c == p.from_bone || c < 0 || c >= static_cast<int>(bones->size())) continue;
+      FrameFollowing f = FollowFrameOn(s, (*bones)[c], p.track);
+      f.bone = c;
+      if (std::isfinite(f.residual_m) && std::isfinite(f.members_m) && f.members_m > 0)
+        p.candidates.push_back(f);
+    }
+    std::sort(p.candidates.begin(), p.candidates.end(),
+              [](const FrameFollowing& a, const FrameFollowing& b) { return a.ratio() < b.ratio(); });
+    if (!p.candidates.empty()) {
+      const FrameFollowing& best = p.candidates.front();
+      const double next = p.candidates.size() > 1 ? p.candidates[1].ratio()
+                                                  : std::numeric_limits<double>::infinity();
+      if (best.ratio() <= options.follow_ratio &&
+          best.ratio() <= options.follow_margin * std::min(next, p.ratio_here))
+        p.to_bone = best.bone;
+    }
+    out.push_back(std::move(p));
+  }
+  // Moved after every track was judged, each against the bones as the clustering left them.
+  for (const OffFramePlacement& p : out) {
+    if (p.to_bone < 0) continue;
+    std::erase((*bones)[p.from_bone], p.track);
+    (*bones)[p.to_bone].push_back(p.track);
+  }
+  return out;
+}
+
+std::vector<std::vector<int>> BonesBelow(int bone_count,
+                                         const std::vector<std::pair<int, int>>& parent_child) {
+  std::vector<std::vector<int>> children(std::max(0, bone_count)), below(std::max(0, bone_count));
+  for (const auto& [parent, child] : parent_child)
+    if (parent >= 0 && parent < bone_count && child >= 0 && child < bone_count)
+      children[parent].push_back(child);
+  for (int b = 0; b < bone_count; ++b) {
+    std::vector<int> stack = children[b];
+    std::vector<char> seen(bone_count, 0);
+    seen[b] = 1;  // a malformed edge list (a cycle) ends here
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      if (seen[c]) continue;
+      seen[c] = 1;
+      below[b].push_back(c);
+      stack.insert(stack.end(), children[c].begin(), children[c].end());
+    }
+    std::sort(below[b].begin(), below[b].end());
+  }
+  return below;
+}
+
 int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
                           std::vector<std::vector<int>>* bones, MarkerClusteringSummary* summary) {
   MarkerClusteringSummary local;

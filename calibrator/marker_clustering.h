@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calibrator/marker_sequence.h"
@@ -68,6 +69,13 @@ struct MarkerClusteringOptions {
   // 4.5-6 mm (3.5-4.2 times); the members of a bone within 1.2 times their median, of a foot and
   // shank that moved as one 1.7.
   double off_frame_ratio = 2.5;
+  // PlaceTracksOffTheirFrame: such a track goes to a candidate bone only when its residual in
+  // that bone's frame is at most this many times the median of the bone's members' own...
+  double follow_ratio = 1.5;
+  // ...and that ratio is at most this fraction of every other candidate's (and of its own
+  // bone's): a leg whose joints barely turned gives a foot marker several frames it follows
+  // nearly alike, and then none of them is evidence.
+  double follow_margin = 0.5;
   // k-means++ restarts per k; the lowest inertia wins.
   int restarts = 16;
   // Seed of the pseudo-random seeding (runs are reproducible).
@@ -148,6 +156,50 @@ std::vector<int> TracksOffTheirFrame(const LabelledSequence& sequence,
                                      const MarkerClusteringOptions& options,
                                      const std::vector<std::vector<int>>& markers_of_bone,
                                      std::vector<double>* ratio);
+
+// How closely a track follows the rigid frame of a bone: its RMS residual there (at its mean
+// place in the frame) and the median of the bone's members' own residuals, each in the frame of
+// the bone's other members. members_m is +inf for a bone of fewer than four markers (no frame of
+// three others to measure a member in), residual_m for one of fewer than three.
+struct FrameFollowing {
+  int bone = -1;
+  double residual_m = 0;
+  double members_m = 0;
+  double ratio() const { return residual_m / members_m; }
+};
+
+// One track found off its bone's frame (TracksOffTheirFrame) and where it was put.
+struct OffFramePlacement {
+  int track = -1;
+  int from_bone = -1;
+  // The bone it went to; -1 when it stayed (no candidate held it clearly).
+  int to_bone = -1;
+  // Its residual in its own bone's frame over the median of that bone's members'.
+  double ratio_here = 0;
+  // How it follows every candidate bone, best first.
+  std::vector<FrameFollowing> candidates;
+};
+
+FrameFollowing FollowFrame(const LabelledSequence& sequence, const std::vector<int>& bone,
+                           int track, int frames);
+
+// The distances cannot place a track far down a limb whose joints barely turned (a foot marker
+// on the pelvis), a bone's frame can: every track TracksOffTheirFrame finds is compared with the
+// frames of `candidates_of_bone[b]` for the bone b it is on (the bones that may hold it: the
+// bones below it in the structure, the limb it hangs from), those of four markers or more. It
+// goes to the one whose frame it follows at most `follow_ratio` times that bone's members' own
+// residual, when that ratio is at most `follow_margin` times every other candidate's and its
+// own bone's; else it stays where it is. Every track is judged against the bones as they came,
+// then moved. Returns every track judged, moved or not.
+std::vector<OffFramePlacement> PlaceTracksOffTheirFrame(
+    const LabelledSequence& sequence, const MarkerClusteringOptions& options,
+    const std::vector<std::vector<int>>& candidates_of_bone,
+    std::vector<std::vector<int>>* markers_of_bone);
+
+// For every bone (0..bone_count-1) the bones below it in a tree given by its (parent, child)
+// edges: the children, theirs, and so on.
+std::vector<std::vector<int>> BonesBelow(int bone_count,
+                                         const std::vector<std::pair<int, int>>& parent_child);
 
 // The largest per-marker RMS residual (metres, unbiased for the six degrees of freedom of the
 // fit) of one rigid fit of `markers` on `frames` evenly spread frames; +inf when they define no

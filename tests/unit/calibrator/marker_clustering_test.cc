@@ -23,9 +23,12 @@ namespace {
 struct StillLegScene {
   LabelledSequence sequence;
   std::vector<int> pelvis, chest, leg, foot;  // foot: the leg's markers below the ankle
+  std::vector<int> thigh, shank;               // the leg above and below the knee
 };
 
-StillLegScene MakeStillLegScene(double hip_rad, uint64_t seed) {
+// `knee_rad`: the knee (0.70 m below the hip, between the thigh's three markers and the rest)
+// bends by that much (a slow sinusoid) and carries the lowest shank marker and the foot's.
+StillLegScene MakeStillLegScene(double hip_rad, uint64_t seed, double knee_rad = 0) {
   StillLegScene scene;
   const int frames = 2400;
   const double rate = 120;
@@ -38,12 +41,14 @@ StillLegScene MakeStillLegScene(double hip_rad, uint64_t seed) {
                                             {0.05, 0.03, -0.65},  {0.04, 0.0, -0.84},
                                             {0.0, -0.07, -0.92},  {0.0, 0.16, -0.93},
                                             {0.05, 0.11, -0.92}};
-  const Eigen::Vector3d hip(0.09, 0.0, -0.08), waist(0.0, 0.0, 0.1);
+  const Eigen::Vector3d hip(0.09, 0.0, -0.08), waist(0.0, 0.0, 0.1), knee(0.05, 0.0, -0.70);
   const int n = static_cast<int>(pelvis.size() + chest.size() + leg.size());
   for (int i = 0; i < 4; ++i) scene.pelvis.push_back(i);
   for (int i = 4; i < 8; ++i) scene.chest.push_back(i);
   for (int i = 8; i < n; ++i) scene.leg.push_back(i);
   scene.foot = {12, 13, 14};
+  scene.thigh = {8, 9, 10};
+  scene.shank = {11, 12, 13, 14};
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0, 1);
   std::normal_distribution<double> noise(0, 0.0005);
@@ -78,8 +83,14 @@ StillLegScene MakeStillLegScene(double hip_rad, uint64_t seed) {
         p = world_from_pelvis * pelvis[m];
       else if (m < 8)
         p = world_from_pelvis * (pelvis_from_chest * chest[m - 4]);
-      else
+      else if (m < 11 || knee_rad == 0)
         p = world_from_pelvis * (pelvis_from_leg * leg[m - 8]);
+      else
+        p = world_from_pelvis *
+            (pelvis_from_leg *
+             (Eigen::Translation3d(knee) *
+              Eigen::AngleAxisd(knee_rad * std::sin(0.7 * t + 0.5), Eigen::Vector3d::UnitX()) *
+              Eigen::Translation3d(-knee) * leg[m - 8]));
       for (int a = 0; a < 3; ++a) {
         for (int k = 0; k < 3; ++k)
           p[a] += amp[m](a, k) * std::sin(2 * M_PI * freq[m](a, k) * t + phase[m](a, k));
@@ -125,6 +136,135 @@ TEST(CalibratorClusteringStillLeg, FootMarkerOnThePelvisIsOffItsFrame) {
     no_rule.off_frame_ratio = 0;
     EXPECT_TRUE(TracksOffTheirFrame(scene.sequence, no_rule, wrong, &ratio).empty());
   }
+}
+
+// The pelvis's bones below it: the chest and the leg (or its thigh and shank).
+std::vector<std::vector<int>> BelowThePelvis(size_t bones) {
+  std::vector<std::vector<int>> candidates(bones);
+  for (size_t b = 1; b < bones; ++b) candidates[0].push_back(static_cast<int>(b));
+  return candidates;
+}
+
+// The heel put on the pelvis goes to the one frame it follows: the leg's, where it leaves about
+// the leg's own markers' residual (the chest's frame many times more).
+TEST(CalibratorClusteringStillLeg, FootMarkerOnThePelvisGoesToTheLegItFollows) {
+  for (uint64_t seed : {1, 2, 3}) {
+    const StillLegScene scene = MakeStillLegScene(0.015, seed);
+    const int heel = scene.foot[0];
+    std::vector<std::vector<int>> bones = {scene.pelvis, scene.chest, scene.leg};
+    bones[0].push_back(heel);
+    std::erase(bones[2], heel);
+    const std::vector<OffFramePlacement> placed =
+        PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones);
+    ASSERT_EQ(placed.size(), 1u) << "seed " << seed;
+    EXPECT_EQ(placed[0].track, heel);
+    EXPECT_EQ(placed[0].from_bone, 0);
+    EXPECT_EQ(placed[0].to_bone, 2) << "seed " << seed;
+    ASSERT_EQ(placed[0].candidates.size(), 2u);
+    EXPECT_LT(placed[0].candidates[0].ratio(), 1.3);
+    std::sort(bones[2].begin(), bones[2].end());
+    EXPECT_EQ(bones[2], scene.leg);
+    EXPECT_EQ(bones[0], scene.pelvis);
+    std::printf("seed %d: heel on the pelvis %.1f times its members' residual, in the leg's frame "
+                "%.2f, the chest's %.1f\n",
+                static_cast<int>(seed), placed[0].ratio_here, placed[0].candidates[0].ratio(),
+                placed[0].candidates[1].ratio());
+  }
+}
+
+// A bone of three has no frame of two others to measure its own members in, so how far a track
+// is from it says nothing fair: the heel that is on the shank (three markers without it) leaves
+// 2.4-2.6 times the shank's members' residual in the frame of all three (unbiased for the fit's
+// six degrees of freedom) whether the knee bends or not, and the still knee's thigh of three 3.7-4.0.
+// Such bones are no candidates: the heel stays on the pelvis, named.
+TEST(CalibratorClusteringStillLeg, ABoneOfThreeIsNoEvidence) {
+  for (uint64_t seed : {1, 2}) {
+    for (double knee_rad : {0.3, 0.0}) {
+      const StillLegScene scene = MakeStillLegScene(0.015, seed, knee_rad);
+      const int heel = scene.foot[0];
+      std::vector<std::vector<int>> bones = {scene.pelvis, scene.chest, scene.thigh, scene.shank};
+      bones[0].push_back(heel);
+      std::erase(bones[3], heel);
+      const std::vector<std::vector<int>> before = bones;
+      const std::vector<OffFramePlacement> placed =
+          PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones);
+      ASSERT_EQ(placed.size(), 1u) << "seed " << seed << " knee " << knee_rad;
+      EXPECT_EQ(placed[0].track, heel);
+      EXPECT_EQ(placed[0].to_bone, -1) << "seed " << seed << " knee " << knee_rad;
+      ASSERT_EQ(placed[0].candidates.size(), 1u);  // the chest
+      EXPECT_EQ(placed[0].candidates[0].bone, 1);
+      EXPECT_EQ(bones, before);
+      const FrameFollowing shank = FollowFrame(scene.sequence, bones[3], heel, 600);
+      EXPECT_TRUE(std::isfinite(shank.residual_m));
+      EXPECT_FALSE(std::isfinite(shank.members_m));
+    }
+  }
+}
+
+// The margin: a candidate is taken only when the others are clearly worse; asked for fifty times
+// worse, the chest's 42-47 times the leg's 1.0 is not enough and the heel stays.
+TEST(CalibratorClusteringStillLeg, FootMarkerStaysWhenNoFrameIsClearlyBest) {
+  const StillLegScene scene = MakeStillLegScene(0.015, 1);
+  const int heel = scene.foot[0];
+  std::vector<std::vector<int>> bones = {scene.pelvis, scene.chest, scene.leg};
+  bones[0].push_back(heel);
+  std::erase(bones[2], heel);
+  const std::vector<std::vector<int>> before = bones;
+  MarkerClusteringOptions strict;
+  strict.follow_margin = 1.0 / 50;
+  const std::vector<OffFramePlacement> placed =
+      PlaceTracksOffTheirFrame(scene.sequence, strict, BelowThePelvis(bones.size()), &bones);
+  ASSERT_EQ(placed.size(), 1u);
+  EXPECT_EQ(placed[0].to_bone, -1);
+  EXPECT_EQ(bones, before);
+  // Nor when the best is far above its members' own (asked for half of it).
+  MarkerClusteringOptions tight;
+  tight.follow_ratio = 0.5;
+  EXPECT_EQ(PlaceTracksOffTheirFrame(scene.sequence, tight, BelowThePelvis(bones.size()), &bones)
+                .at(0)
+                .to_bone,
+            -1);
+  EXPECT_EQ(bones, before);
+}
+
+// On the truth's bones nothing is off its frame and nothing moves; with the rule off neither.
+TEST(CalibratorClusteringStillLeg, TruthBonesStayAsTheyAre) {
+  const StillLegScene scene = MakeStillLegScene(0.015, 1, 0.3);
+  const std::vector<std::vector<int>> truth = {scene.pelvis, scene.chest, scene.thigh,
+                                               scene.shank};
+  std::vector<std::vector<int>> bones = truth;
+  EXPECT_TRUE(
+      PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones).empty());
+  EXPECT_EQ(bones, truth);
+  bones[0].push_back(scene.foot[0]);
+  std::erase(bones[3], scene.foot[0]);
+  const std::vector<std::vector<int>> wrong = bones;
+  MarkerClusteringOptions no_rule;
+  no_rule.off_frame_ratio = 0;
+  EXPECT_TRUE(
+      PlaceTracksOffTheirFrame(scene.sequence, no_rule, BelowThePelvis(bones.size()), &bones)
+          .empty());
+  EXPECT_EQ(bones, wrong);
+  // No candidates: judged, left.
+  const std::vector<OffFramePlacement> placed = PlaceTracksOffTheirFrame(
+      scene.sequence, {}, std::vector<std::vector<int>>(bones.size()), &bones);
+  ASSERT_EQ(placed.size(), 1u);
+  EXPECT_EQ(placed[0].to_bone, -1);
+  EXPECT_EQ(bones, wrong);
+}
+
+// A pelvis (0) with a chest (1) and a head (4) above it and a thigh (2) and shank (3) below.
+TEST(CalibratorClusteringBonesBelow, ChildrenAndTheirsInATree) {
+  const std::vector<std::vector<int>> below = BonesBelow(5, {{0, 1}, {0, 2}, {2, 3}, {1, 4}});
+  EXPECT_EQ(below[0], (std::vector<int>{1, 2, 3, 4}));
+  EXPECT_EQ(below[1], (std::vector<int>{4}));
+  EXPECT_EQ(below[2], (std::vector<int>{3}));
+  EXPECT_TRUE(below[3].empty());
+  // Edges naming no bone are ignored; a cycle ends.
+  const std::vector<std::vector<int>> odd = BonesBelow(3, {{0, 1}, {1, 0}, {2, 7}, {-1, 2}});
+  EXPECT_EQ(odd[0], (std::vector<int>{1}));
+  EXPECT_EQ(odd[1], (std::vector<int>{0}));
+  EXPECT_TRUE(odd[2].empty());
 }
 
 }  // namespace

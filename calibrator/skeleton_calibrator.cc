@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numeric>
 
 #include "calibrator/bone_motion.h"
@@ -611,17 +612,22 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
   // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
   // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
-  // it (taking it out, or into the frame it follows, made the studio's gym worse), but named.
-  std::vector<double> off_ratio;
-  const std::vector<int> off_frame =
-      TracksOffTheirFrame(seq, options.clustering, clustered, &off_ratio);
-  for (size_t i = 0; i < off_frame.size(); ++i) {
-    char ratio[32];
-    std::snprintf(ratio, sizeof ratio, "%.1f", off_ratio[i]);
-    sum.warnings.push_back("track " + std::to_string(off_frame[i]) +
+  // it (taking it out, or into the frame it follows, made the studio's gym worse: that frame is
+  // a foot fused with its shank), but named, with the bone below whose frame it follows.
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& j : grown.joints) edges.push_back({j.bone_a, j.bone_b});
+  std::vector<std::vector<int>> placed = clustered;
+  for (const OffFramePlacement& p : PlaceTracksOffTheirFrame(
+           seq, options.clustering, BonesBelow(static_cast<int>(placed.size()), edges), &placed)) {
+    char ratio[96];
+    std::snprintf(ratio, sizeof ratio, "%.1f times their residual there", p.ratio_here);
+    if (p.to_bone >= 0)  // named by a track of that bone: the bones are renumbered below
+      std::snprintf(ratio + std::strlen(ratio), sizeof ratio - std::strlen(ratio),
+                    "; in the frame of track %d's bone below it %.1f",
+                    clustered[p.to_bone].front(), p.candidates[0].ratio());
+    sum.warnings.push_back("track " + std::to_string(p.track) +
                            " keeps its distances to the markers of its bone but does not follow "
-                           "its frame (" + ratio + " times their residual there): its bone is a "
-                           "guess");
+                           "its frame (" + ratio + "): its bone is a guess");
   }
   const int bone_count = static_cast<int>(clustered.size());
   std::vector<char> keep(bone_count, 0);

@@ -202,7 +202,7 @@ TEST(CalibratorClusteringStillLeg, ABoneOfThreeIsNoEvidence) {
 }
 
 // The margin: a candidate is taken only when the others are clearly worse; asked for fifty times
-// worse, the chest's 42-47 times the leg's 1.0 is not enough and the heel stays.
+// worse, the chest's 41.5 times the leg's 1.01 is not enough and the heel stays.
 TEST(CalibratorClusteringStillLeg, FootMarkerStaysWhenNoFrameIsClearlyBest) {
   const StillLegScene scene = MakeStillLegScene(0.015, 1);
   const int heel = scene.foot[0];

@@ -79,12 +79,6 @@ class TrackJoiner {
   // partners cannot tell which of the two markers y is (a wrist pair, equally far from a
   // shoulder that held still beside the arm), and the join waits for other evidence.
   bool RivalFitsAsWell(int x, int y, const Evidence& e, double error) const;
-  // Whether x has a close companion (a track seen with x, rigid with it and nearer than
-  // `close_pair_m`: the other marker of a wrist pair) that is not seen with y, and none of the
-  // partners in `e` seen with that companion is at clearly different distances from it and from
-  // x (`close_pair_told_apart_m`): then those partners cannot tell whether y is x's marker or
-  // the companion's (a shoulder, an elbow, a knee equally far from both wrist markers).
-  bool CloseCompanionCouldBe(int x, int y, const Evidence& e) const;
   // Whether evidence `e` is enough to join a and b in a rigidity round.
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
@@ -399,29 +393,6 @@ bool TrackJoiner::RivalFitsAsWell(int x, int y, const Evidence& e, double error)
   return false;
 }
 
-bool TrackJoiner::CloseCompanionCouldBe(int x, int y, const Evidence& e) const {
-  constexpr int kMinCompared = 3;
-  for (int c = 0; c < static_cast<int>(fragments_.size()); ++c) {
-    if (!alive_[c] || c == x || c == y) continue;
-    const PairStats& s = S(x, c);
-    if (s.n < o_.min_overlap_frames || s.mean() >= o_.close_pair_m ||
-        s.stddev() >= o_.rigid_distance_std_m || !Disjoint(c, y))
-      continue;
-    // The partners seen with the companion compare its distances with x's; one that was never
-    // seen with it says nothing either way.
-    bool told_apart = false, compared = false;
-    for (int k = 0; k < e.kept() && !told_apart; ++k) {
-      const int r = e.supporters[k];
-      const PairStats& cr = S(c, r);
-      if (cr.n < kMinCompared) continue;
-      compared = true;
-      told_apart = std::abs(cr.mean() - S(x, r).mean()) > o_.close_pair_told_apart_m;
-    }
-    if (compared && !told_apart) return true;
-  }
-  return false;
-}
-
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
@@ -498,10 +469,6 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     if (o_.wait_for_rivals_over_frames &&
         (RivalFitsAsWell(j.a, j.b, e, e.error) || RivalFitsAsWell(j.b, j.a, e, e.error)))
       continue;
-    // Partners equally far from the two markers of a close pair cannot tell them apart: such a
-    // join waits for a partner that can (the forearm's marker, the hand's) to be joined across
-    // the gap.
-    if (CloseCompanionCouldBe(j.a, j.b, e) || CloseCompanionCouldBe(j.b, j.a, e)) continue;
     touched[j.a] = touched[j.b] = 1;
     DropSharedSamples(j.a, j.b, e);
     Merge(j.a, j.b);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <tuple>
 
 #include "calibrator/bone_motion.h"
@@ -357,24 +358,73 @@ int PoseFrame(const LabelledSequence& seq, const std::vector<int>& group, int ed
   return best;
 }
 
-// The angle the bone turns between frame `fa` of tracks `from` and frame `fb` of tracks `to`
-// (from[i] becoming to[i]), over the pairs seen there: the angle between the two markers' lines
-// for two, the rigid fit's rotation (Kabsch) for more; NaN with fewer than two.
-double TurnAngle(const LabelledSequence& seq, const std::vector<int>& from,
-                 const std::vector<int>& to, int fa, int fb) {
+// The rotation that carries the bone from frame `fa` of tracks `from`, turned first by
+// `predicted`, onto frame `fb` of tracks `to` (from[i] becoming to[i]), over the pairs seen there:
+// for two markers the least rotation of one line onto the other (a turn about the line is not
+// seen), for more the rigid fit's (Kabsch); nullopt with fewer than two pairs.
+std::optional<Eigen::Matrix3d> Turn(const LabelledSequence& seq, const std::vector<int>& from,
+                                    const std::vector<int>& to, int fa, int fb,
+                                    const Eigen::Matrix3d& predicted) {
   std::vector<Eigen::Vector3d> x, y;
   for (size_t i = 0; i < from.size(); ++i)
     if (seq.present(from[i], fa) && seq.present(to[i], fb)) {
-      x.push_back(seq.positions[from[i]][fa]);
+      x.push_back(predicted * seq.positions[from[i]][fa]);
       y.push_back(seq.positions[to[i]][fb]);
     }
-  if (x.size() < 2) return std::numeric_limits<double>::quiet_NaN();
-  if (x.size() == 2) {
-    const Eigen::Vector3d u = (x[1] - x[0]).normalized(), w = (y[1] - y[0]).normalized();
-    return std::acos(std::clamp(u.dot(w), -1.0, 1.0));
-  }
-  const Eigen::Matrix3d r = FitRigidTransform(x, y).linear();
-  return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
+  if (x.size() < 2) return std::nullopt;
+  if (x.size() == 2)
+    return Eigen::Quaterniond::FromTwoVectors(x[1] - x[0], y[1] - y[0]).toRotationMatrix();
+  return FitRigidTransform(x, y).linear();
+}
+
+// The angle of the turn that is left between frame `fa` of `from` and frame `fb` of `to` once
+// the bone has been turned by `predicted`; NaN with fewer than two pairs seen.
+double TurnAngle(const LabelledSequence& seq, const std::vector<int>& from,
+                 const std::vector<int>& to, int fa, int fb,
+                 const Eigen::Matrix3d& predicted = Eigen::Matrix3d::Identity()) {
+  const std::optional<Eigen::Matrix3d> r = Turn(seq, from, to, fa, fb, predicted);
+  if (!r) return std::numeric_limits<double>::quiet_NaN();
+  return std::acos(std::clamp((r->trace() - 1) / 2, -1.0, 1.0));
+}
+
+// The bone's angular velocity (world frame, radians per second) at the edge `edge` of the
+// frames of `group` (its last frame before a gap when `last`, else its first after it): the turn
+// of the same tracks between the pose frame at the edge and one `turn_rate_window_s` further in;
+// nullopt when no two tracks are seen in both. The same tracks on both frames: no map is assumed.
+std::optional<Eigen::Vector3d> TurnRate(const LabelledSequence& seq, const std::vector<int>& group,
+                                        int edge, const TrackPieceOptions& options, bool last) {
+  const int pose_window = static_cast<int>(options.pose_window_s * seq.rate_hz);
+  const int step = std::max(1, static_cast<int>(options.turn_rate_window_s * seq.rate_hz));
+  const int at = PoseFrame(seq, group, edge, pose_window, last);
+  const int inner = PoseFrame(seq, group, last ? at - step : at + step, step, last);
+  if (inner < 0 || inner >= seq.frame_count || inner == at) return std::nullopt;
+  const int f0 = std::min(at, inner), f1 = std::max(at, inner);
+  const std::optional<Eigen::Matrix3d> r =
+      Turn(seq, group, group, f0, f1, Eigen::Matrix3d::Identity());
+  if (!r) return std::nullopt;
+  const Eigen::AngleAxisd turn(*r);
+  return Eigen::Vector3d(turn.angle() * turn.axis() * seq.rate_hz / (f1 - f0));
+}
+
+// The bone's turn from frame `fa` (the last pose of `before`, whose tracks end at `ends`) to
+// frame `fb` (the first of `after`, starting at `starts`) predicted from its angular velocity on
+// either side of the gap: the mean of the two, constant over the gap (exact for a rate that
+// changes at a steady pace). Nullopt when a side has no rate, or when the rates differ by so
+// much that half their difference over the gap exceeds `max_rate_change_turn_rad` (a bone that
+// starts or stops turning in the gap: any turn is possible).
+std::optional<Eigen::Matrix3d> PredictedTurn(const LabelledSequence& seq,
+                                             const std::vector<int>& before,
+                                             const std::vector<int>& after, int ends, int starts,
+                                             int fa, int fb, const TrackPieceOptions& options) {
+  const std::optional<Eigen::Vector3d> rate_before = TurnRate(seq, before, ends, options, true);
+  const std::optional<Eigen::Vector3d> rate_after = TurnRate(seq, after, starts, options, false);
+  if (!rate_before || !rate_after) return std::nullopt;
+  const double seconds = (fb - fa) / seq.rate_hz;
+  if (0.5 * (*rate_after - *rate_before).norm() * seconds > options.max_rate_change_turn_rad)
+    return std::nullopt;
+  const Eigen::Vector3d turn = 0.5 * (*rate_before + *rate_after) * seconds;
+  if (turn.norm() < 1e-12) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(turn.norm(), turn.normalized()).toRotationMatrix();
 }
 
 // The least turn over the maps tried, the map that gives it and the next least turn: the map is
@@ -394,6 +444,29 @@ struct LeastTurn {
   }
   bool Clear(double max_turn_rad, double min_margin_rad) const {
     return best <= max_turn_rad && next - best >= min_margin_rad;
+  }
+};
+
+// The least raw turn and the least turn left over the prediction, offered every map alike.
+struct TurnSearch {
+  std::optional<Eigen::Matrix3d> predicted;
+  LeastTurn raw, left;
+  // Whether `map` was offered already (each map may come up more than once).
+  bool Offered(const std::vector<int>& map) const { return map == raw.map || map == left.map; }
+  void Offer(const LabelledSequence& seq, const std::vector<int>& from,
+             const std::vector<int>& to, int fa, int fb, const std::vector<int>& map) {
+    const double turn = TurnAngle(seq, from, to, fa, fb);
+    if (std::isnan(turn)) return;
+    raw.Offer(turn, map);
+    if (predicted) left.Offer(TurnAngle(seq, from, to, fa, fb, *predicted), map);
+  }
+  // The map the prediction leaves least turn to, when that is clear; else the map that turns
+  // the bone least, when that is under `max_turn_rad` and clear; else null.
+  const LeastTurn* Chosen(const TrackPieceOptions& options, double max_turn_rad) const {
+    if (predicted && left.Clear(options.max_predicted_turn_rad, options.min_turn_margin_rad))
+      return &left;
+    if (raw.Clear(max_turn_rad, options.min_turn_margin_rad)) return &raw;
+    return nullptr;
   }
 };
 
@@ -433,21 +506,22 @@ void TurnCandidates(const DistanceVariation& v, const TrackPieceOptions& options
   const std::vector<int>& small = forward ? before : after;
   std::vector<int> large = forward ? after : before;
   std::sort(large.begin(), large.end());
-  LeastTurn least;
+  TurnSearch search;
+  search.predicted = PredictedTurn(seq, before, after, ends, starts, fa, fb, options);
   std::vector<int> image(small.size());
   do {
     // The map of `small` onto the first of `large` (each map comes up once per order of the rest).
     std::copy(large.begin(), large.begin() + small.size(), image.begin());
     const std::vector<int>& from = forward ? small : image;
     const std::vector<int>& to = forward ? image : small;
-    if (image == least.map || !KeepsShape(v, options.radius_m, from, to)) continue;
-    const double turn = TurnAngle(seq, from, to, fa, fb);
-    if (!std::isnan(turn)) least.Offer(turn, image);
+    if (search.Offered(image) || !KeepsShape(v, options.radius_m, from, to)) continue;
+    search.Offer(seq, from, to, fa, fb, image);
   } while (std::next_permutation(large.begin(), large.end()));
-  if (!least.Clear(options.max_turn_rad, options.min_turn_margin_rad)) return;
+  const LeastTurn* least = search.Chosen(options, options.max_turn_rad);
+  if (!least) return;
   for (size_t i = 0; i < small.size(); ++i) {
-    const int a = small[i], b = least.map[i];
-    candidates->push_back({least.best, {std::min(a, b), std::max(a, b)}});
+    const int a = small[i], b = least->map[i];
+    candidates->push_back({least->best, {std::min(a, b), std::max(a, b)}});
   }
 }
 
@@ -479,15 +553,16 @@ int RejoinAcrossHiddenGap(const TrackPieceOptions& options, const std::vector<in
   const int fa = PoseFrame(*seq, group, gap_from - 1, window, true);
   const int fb = PoseFrame(*seq, group, gap_to, window, false);
   std::vector<int> tails = group;  // tails[i]: the track whose tail group[i] takes
-  LeastTurn least;
+  TurnSearch search;
+  search.predicted = PredictedTurn(*seq, group, group, gap_from - 1, gap_to, fa, fb, options);
   do {
-    if (!KeepsRigidShape(*seq, group, tails, fa, fb, options.radius_m)) continue;
-    const double turn = TurnAngle(*seq, group, tails, fa, fb);
-    if (!std::isnan(turn)) least.Offer(turn, tails);
+    if (search.Offered(tails) || !KeepsRigidShape(*seq, group, tails, fa, fb, options.radius_m))
+      continue;
+    search.Offer(*seq, group, tails, fa, fb, tails);
   } while (std::next_permutation(tails.begin(), tails.end()));
-  if (least.map == group || !least.Clear(options.max_rejoin_turn_rad, options.min_turn_margin_rad))
-    return 0;
-  const std::vector<int>& best_tails = least.map;
+  const LeastTurn* least = search.Chosen(options, options.max_rejoin_turn_rad);
+  if (!least || least->map == group) return 0;
+  const std::vector<int>& best_tails = least->map;
   std::vector<std::vector<Eigen::Vector3d>> cut(group.size());
   for (size_t i = 0; i < group.size(); ++i)
     cut[i].assign(seq->positions[group[i]].begin() + gap_to, seq->positions[group[i]].end());

@@ -53,6 +53,16 @@ struct TrackPieceOptions {
   // ... the bone's pose before and after the gap taken in the frame that shows the most of its
   // tracks, within this long of the gap, seconds ...
   double pose_window_s = 0.5;
+  // ... its angular velocity on either side taken over this long next to that pose, seconds ...
+  double turn_rate_window_s = 0.1;
+  // ... the turn that velocity predicts over the gap (the mean of the two sides) trusted only
+  // while half their difference over the gap is at most this, radians (the studio's seed-1 body
+  // hidden whole over frames 1911-2003 sets off at 3-6 rad/s from standing still: the prediction
+  // leaves 0.41 rad to a swapped map of its two-marker bone, 2.73 to the true one) ...
+  double max_rate_change_turn_rad = 0.5;
+  // ... the largest turn left over the predicted one for a map to be taken by it, radians (with
+  // every other map `min_turn_margin_rad` more); otherwise the least turn decides, as below ...
+  double max_predicted_turn_rad = 0.6;
   // ... the largest turn of the bone over the gap, radians (the studio's seed-1 head: 0.88 over
   // its 92-frame gap, every other map 2.53; Kirk's two-marker foot 0.87-0.97, the mirror
   // 2.17-2.27) ...

@@ -786,15 +786,17 @@ TEST(CalibratorSplitTracks, TracksNeverSeenWithTheirClusterGoApart) {
 }
 
 // A parent bone of three markers that walks, turns and tips, and a child bone turning about a
-// joint above it (`child` offsets from the joint, in the child's frame), hidden whole in frames
-// [hide_from, hide_to): exact trajectories whose child markers come back as new tracks, appended
-// in reverse order. `truth_of[t]` is the marker of track t.
+// joint above it (`child` offsets from the joint, in the child's frame; `spin_rad_s` more about
+// its x axis, steadily), hidden whole in frames [hide_from, hide_to): exact trajectories whose
+// child markers come back as new tracks, appended in reverse order. `truth_of[t]` is the marker
+// of track t.
 struct HiddenBone {
   LabelledSequence tracks;
   std::vector<std::vector<Eigen::Vector3d>> truth;  // per marker, every frame
   std::vector<int> truth_of;
 };
-HiddenBone HideBoneWhole(const std::vector<Eigen::Vector3d>& child, int hide_from, int hide_to) {
+HiddenBone HideBoneWhole(const std::vector<Eigen::Vector3d>& child, int hide_from, int hide_to,
+                         double spin_rad_s = 0) {
   const std::vector<Eigen::Vector3d> parent = {
       {0.10, 0.0, 0.0}, {0.0, 0.12, 0.03}, {-0.05, -0.06, 0.10}};
   const Eigen::Vector3d joint(0.0, 0.0, 0.25);
@@ -811,7 +813,8 @@ HiddenBone HideBoneWhole(const std::vector<Eigen::Vector3d>& child, int hide_fro
             .toRotationMatrix();
     const Eigen::Vector3d at(0.5 * std::sin(0.7 * t), 0.3 * t, 1.0);
     const Eigen::Matrix3d bend =
-        turn * (Eigen::AngleAxisd(0.6 * std::sin(1.3 * t), Eigen::Vector3d::UnitX()) *
+        turn * (Eigen::AngleAxisd(0.6 * std::sin(1.3 * t) + spin_rad_s * t,
+                                  Eigen::Vector3d::UnitX()) *
                 Eigen::AngleAxisd(0.4 * std::sin(0.8 * t + 1), Eigen::Vector3d::UnitY()))
                    .toRotationMatrix();
     for (size_t m = 0; m < parent.size(); ++m) h.truth[m][f] = at + turn * parent[m];
@@ -887,6 +890,54 @@ TEST(CalibratorSplitTracks, SwappedJoinAcrossAHiddenBoneIsUndone) {
   ASSERT_GT(WrongPoints(h, seq), 0);
   EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(seq, 30), 0.002, {}, &seq), 2);
   EXPECT_EQ(WrongPoints(h, seq), 0);
+}
+
+// The angle between the line of markers a and b in frame fa and in frame fb, from the truth.
+double LineTurn(const HiddenBone& h, int a, int b, int fa, int fb) {
+  const Eigen::Vector3d u = (h.truth[b][fa] - h.truth[a][fa]).normalized();
+  const Eigen::Vector3d w = (h.truth[b][fb] - h.truth[a][fb]).normalized();
+  return std::acos(std::clamp(u.dot(w), -1.0, 1.0));
+}
+
+// A two-marker bone that turns fast (4 rad/s about an axis across its markers' line) across its
+// 0.5 s gap turns more than a quarter turn by its true map, and its mirror less: the least turn
+// joined each piece to the other marker before the prediction. The turn predicted from the bone's
+// angular velocity on either side of the gap leaves under 0.6 rad to the true map and pi less
+// that to the mirror: every piece joins its own marker.
+TEST(CalibratorSplitTracks, FastTurningBoneHiddenWholeIsJoinedByItsPredictedTurn) {
+  const HiddenBone h = HideBoneWhole({{0.0, 0.10, 0.0}, {0.0, 0.22, 0.0}}, 500, 560, 4.0);
+  // The true map turns the bone more than the mirror, which turns it under TrackPieceOptions's
+  // max_turn_rad, by a margin over min_turn_margin_rad.
+  const double truth_turn = LineTurn(h, 3, 4, 499, 560);
+  ASSERT_GT(truth_turn, M_PI / 2 + 0.4);
+  ASSERT_LT(M_PI - truth_turn, TrackPieceOptions{}.max_turn_rad);
+  LabelledSequence seq = h.tracks;
+  EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(seq, 30), 0.002, {}, &seq), 2);
+  EXPECT_EQ(seq.marker_count(), static_cast<int>(h.truth.size()));
+  EXPECT_EQ(WrongPoints(h, seq), 0);
+}
+
+// The labelling's join across the fast-turning bone's gap taken the wrong way round turns the
+// bone less than the right one: it is undone by the predicted turn, not the least. The right
+// join, which turns the bone more than the swap (the studio's seed-1 case), stays.
+TEST(CalibratorSplitTracks, JoinAcrossAFastTurningBoneIsJudgedByItsPredictedTurn) {
+  const HiddenBone h = HideBoneWhole({{0.0, 0.10, 0.0}, {0.0, 0.22, 0.0}}, 500, 560, 4.0);
+  ASSERT_GT(LineTurn(h, 3, 4, 499, 560), M_PI / 2 + 0.4);
+  LabelledSequence swapped = h.tracks;
+  for (int f = 560; f < swapped.frame_count; ++f) {
+    swapped.positions[3][f] = swapped.positions[5][f];
+    swapped.positions[4][f] = swapped.positions[6][f];
+  }
+  swapped.positions.resize(5);
+  LabelledSequence right = swapped;
+  for (int f = 560; f < right.frame_count; ++f)
+    std::swap(right.positions[3][f], right.positions[4][f]);
+  ASSERT_GT(WrongPoints(h, swapped), 0);
+  ASSERT_EQ(WrongPoints(h, right), 0);
+  EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(swapped, 30), 0.002, {}, &swapped), 2);
+  EXPECT_EQ(WrongPoints(h, swapped), 0);
+  EXPECT_EQ(MergePiecesByTurn(ComputeDistanceVariation(right, 30), 0.002, {}, &right), 0);
+  EXPECT_EQ(WrongPoints(h, right), 0);
 }
 
 // Over a longer gap the bone may turn by anything (TrackPieceOptions::max_hidden_s): the pieces

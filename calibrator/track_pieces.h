@@ -135,11 +135,16 @@ int MergePiecesByPartner(const DistanceVariation& variation, double rigid_std_m,
 // MergePiecesByShape's triangles), and the map that turns the bone least from the last pose before
 // the gap to the first after it (the frames within `pose_window_s` that show the most tracks; the
 // rigid fit's rotation) is taken when it turns it at most `max_turn_rad` and every other map at
-// least `min_turn_margin_rad` more. Merges as MergePiecesByShape does. Before that, where the
-// labelling bridged such a gap itself (no track of a group seen for `min_hidden_s` or more, all
-// of them seen on both sides), it took the same tie, and the tails after the gap go to the
-// tracks by the same test (distances within `radius_m` instead of the shape's means, the turn at
-// most `max_rejoin_turn_rad`). Returns the tracks merged away and the tracks whose tails changed.
+// least `min_turn_margin_rad` more. A bone that turns fast across the gap turns more by its true
+// map than by its mirror: where its angular velocity measured on either side agrees
+// (`max_rate_change_turn_rad`), the turn it predicts over the gap is taken off first, and the map
+// that leaves at most `max_predicted_turn_rad` with every other map the margin more wins; the
+// least raw turn decides only where no map does. Merges as MergePiecesByShape does. Before that,
+// where the labelling bridged such a gap itself (no track of a group seen for `min_hidden_s` or
+// more, all of them seen on both sides), it took the same tie, and the tails after the gap go to
+// the tracks by the same test (distances within `radius_m` instead of the shape's means, the raw
+// turn at most `max_rejoin_turn_rad`). Returns the tracks merged away and the tracks whose tails
+// changed.
 int MergePiecesByTurn(const DistanceVariation& variation, double rigid_std_m,
                       const TrackPieceOptions& options, LabelledSequence* sequence);
 

@@ -653,8 +653,13 @@ INSTANTIATE_TEST_SUITE_P(
 // swapped map turns the foot 1.16 rad (the labelling's 1.98), more than the 0.6 rad allowed for
 // undoing a join: the merged tracks carry the swap (before the merge: five tracks on the foot,
 // its joint 20.7 mm off, RMS 5.97 mm; undoing joins up to 1.2 rad gives 1.21 mm here but undoes
-// right joins in the studio's exact trajectories). A turn predicted from the bone's turning
-// rate on either side of the gap is the next step.
+// right joins in the studio's exact trajectories). The turn predicted from the foot's angular
+// velocity on either side of the gap (measured 2026-12-15) does not tell it either: the velocity
+// over 0.1 s is (-0.9, -1.9, -2.1) rad/s before and (1.3, 1.1, -0.4) after, so far apart that the
+// prediction is not trusted (half their difference over the gap 1.57 rad against 0.5 allowed);
+// taken anyway it leaves 1.28 rad to the swap and 1.86 to the labelling's join (over 0.05 s
+// 1.07 / 2.08), no clear map. The foot's turn relative to the shin, which stays in view, is the
+// next step.
 TEST(CalibratorKirk, DISABLED_TwoMarkerBonesStillGiveJoints) {
   const GymSequence gym = MakeGymSequence(Case(6, 1.0, 2, 0, false));
   Result<SkeletonCalibration> c = CalibrateSkeleton(gym.clouds, {});

@@ -48,6 +48,7 @@ nlohmann::json SequenceReport(const SkeletonCalibration& c) {
   FirstSteps(s, &j);
   j["merged_split_tracks"] = s.merged_split_tracks;
   j["merged_shape_pieces"] = s.merged_shape_pieces;
+  j["samples_off_their_joint"] = s.samples_off_their_joint;
   j["joint_cost_mm"] = Mm(s.joint_cost_m);
   j["bone_length_inconsistency_mm"] = Mm(s.length_inconsistency_m);
   j["rest_frame"] = s.parameters.rest_frame;

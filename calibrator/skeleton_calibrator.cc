@@ -184,6 +184,125 @@ void SplitUnattachedBones(const LabelledSequence& seq, const Eigen::MatrixXd& st
   }
 }
 
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  auto nth = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), nth, v.end());
+  return *nth;
+}
+
+// A track that holds another marker's samples for a while (the labelling followed the left
+// elbow's track onto the right elbow for 44 frames of the studio's seed-3 gym, the right elbow's
+// onto the left one for 25 frames after the left arm's tracks ended in its upper-body gym) is far
+// from its joint in those frames, and the frames chosen to span a joint's motion are just those:
+// every joint of the bone fails, and the bones beyond it have no parent. Against each bone of the
+// tree with a frame (its markers and its joint centres), the cheapest first, the joint is solved
+// on frames spread over the take and solved again without the frames that fit worst (three times
+// the median residual), twice; when it then costs at most `max_cost`, the samples of `bone`'s
+// tracks whose distance to that joint is off their median by more than `radius_m` (markers sit
+// centimetres apart: a sample that far off is of another marker), or five robust standard
+// deviations where soft tissue moves it more, are left out of `cleaned`. Returns how many.
+int DropSamplesOffTheirJoint(const LabelledSequence& seq,
+                             const std::vector<std::vector<int>>& clustered,
+                             const GrownStructure& grown, int bone,
+                             const JointEstimationOptions& options, double max_cost,
+                             double radius_m, LabelledSequence* cleaned) {
+  const int n = static_cast<int>(clustered.size());
+  std::vector<char> in_tree(n, 0);
+  if (grown.root >= 0) in_tree[grown.root] = 1;
+  for (const auto& j : grown.joints) in_tree[j.bone_b] = 1;
+  std::vector<std::pair<double, int>> parents;
+  for (int a = 0; a < n; ++a)
+    if (in_tree[a] && std::isfinite(grown.cost[a][bone])) parents.push_back({grown.cost[a][bone], a});
+  std::sort(parents.begin(), parents.end());
+  if (parents.size() > 3) parents.resize(3);
+  LabelledSequence work = seq;
+  std::vector<std::vector<int>> with_joints = clustered;
+  for (const auto& j : grown.joints) {
+    work.positions.push_back(j.world);
+    with_joints[j.bone_a].push_back(work.marker_count() - 1);
+    with_joints[j.bone_b].push_back(work.marker_count() - 1);
+  }
+  const BoneMotion child = EstimateBoneMotion(work, clustered[bone]);
+  const int frames = seq.frame_count;
+  for (const auto& [cost, a] : parents) {
+    const BoneMotion parent = EstimateBoneMotion(work, with_joints[a]);
+    if (!parent.rigid) continue;
+    std::vector<int> usable;
+    for (int f = 0; f < frames; ++f) {
+      bool seen = false;
+      for (int m : clustered[bone]) seen = seen || seq.present(m, f);
+      if (seen && parent.valid[f]) usable.push_back(f);
+    }
+    if (usable.size() < 30) continue;
+    std::vector<int> sample;
+    const size_t want = std::min<size_t>(240, usable.size());
+    for (size_t i = 0; i < want; ++i) sample.push_back(usable[i * usable.size() / want]);
+    // Each sample's distances to the joint against their median per marker.
+    std::vector<std::vector<double>> distance(clustered[bone].size(),
+                                              std::vector<double>(frames, -1));
+    std::vector<double> radius(clustered[bone].size(), 0), spread(clustered[bone].size(), 0);
+    auto measure = [&](const JointEstimate& j) {
+      for (size_t i = 0; i < clustered[bone].size(); ++i) {
+        const int m = clustered[bone][i];
+        std::vector<double> d;
+        for (int f : usable)
+          if (seq.present(m, f)) {
+            distance[i][f] = (parent.world_from_local[f] * j.centre_in_a - seq.positions[m][f]).norm();
+            d.push_back(distance[i][f]);
+          }
+        radius[i] = Median(d);
+        for (double& x : d) x = std::abs(x - radius[i]);
+        spread[i] = 1.4826 * Median(d);
+      }
+    };
+    auto residual = [&](int f) {
+      double sq = 0;
+      int k = 0;
+      for (size_t i = 0; i < clustered[bone].size(); ++i)
+        if (distance[i][f] >= 0) {
+          sq += (distance[i][f] - radius[i]) * (distance[i][f] - radius[i]);
+          ++k;
+        }
+      return k ? std::sqrt(sq / k) : 0.0;
+    };
+    JointEstimate j = SolveJoint(work, parent, child, sample, options);
+    for (int pass = 0; pass < 2 && j.feasible; ++pass) {
+      measure(j);
+      std::vector<double> r;
+      for (int f : sample) r.push_back(residual(f));
+      const double limit = 3 * Median(r);
+      std::vector<int> kept;
+      for (int f : sample)
+        if (residual(f) <= limit) kept.push_back(f);
+      if (kept.size() < 30) break;
+      sample = std::move(kept);
+      j = SolveJoint(work, parent, child, sample, options, &j);
+    }
+    if (!j.feasible) continue;
+    measure(j);
+    double sq = 0;
+    for (int f : sample) sq += residual(f) * residual(f);
+    if (std::sqrt(sq / sample.size()) > max_cost) continue;
+    std::vector<std::pair<int, int>> off;  // (track, frame)
+    int samples = 0;
+    for (size_t i = 0; i < clustered[bone].size(); ++i)
+      for (int f : usable) {
+        if (distance[i][f] < 0) continue;
+        ++samples;
+        if (std::abs(distance[i][f] - radius[i]) > std::max(radius_m, 5 * spread[i]))
+          off.push_back({clustered[bone][i], f});
+      }
+    // A track that mostly follows its marker loses a few of its samples; a joint that fits only
+    // once a large share of them is gone is no joint of this bone (the trimmed solve of a forearm
+    // against the trunk fits a fifth of the frames).
+    if (off.size() * 20 > static_cast<size_t>(samples)) continue;
+    for (const auto& [m, f] : off) cleaned->positions[m][f] = MissingPoint();
+    return static_cast<int>(off.size());
+  }
+  return 0;
+}
+
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
 // sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
 bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
@@ -608,6 +727,29 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
       continue;
     if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
   }
+  // The bones left out are cleaned of samples far from their cheapest joint with the tree, and
+  // the structure is grown again; the bones beyond one that joins then (a forearm whose upper arm
+  // was out) are cleaned against it in the next pass.
+  for (size_t pass = 0, passes = grown.unattached.size(); pass < passes; ++pass) {
+    LabelledSequence cleaned = seq;
+    int dropped = 0;
+    for (int b : grown.unattached)
+      dropped += DropSamplesOffTheirJoint(seq, clustered, grown, b, options.joints, max_cost,
+                                          options.split_track_radius_m, &cleaned);
+    if (dropped == 0) break;
+    std::vector<BoneMotion> bones;
+    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(cleaned, markers));
+    GrownStructure g = GrowStructure(cleaned, bones, options.joints, max_cost);
+    if (g.unattached.size() >= grown.unattached.size()) break;
+    sum.samples_off_their_joint += dropped;
+    out.labelled = std::move(cleaned);
+    grown = std::move(g);
+  }
+  if (sum.samples_off_their_joint > 0)
+    sum.warnings.push_back(std::to_string(sum.samples_off_their_joint) +
+                           " samples of the tracks of bones that joined the skeleton nowhere are "
+                           "left out: they lie far from the bone's joint (a track that held "
+                           "another marker's samples)");
   SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
   // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
   // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
@@ -637,6 +779,8 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     one_axis_markers.push_back({clustered[j.bone_a].empty() ? -1 : clustered[j.bone_a][0],
                                 clustered[j.bone_b].empty() ? -1 : clustered[j.bone_b][0]});
   sum.sample_costs = grown.sample_costs;
+  // Every bone left out, for the refusal: the last one alone may be the leaf of another.
+  std::string nowhere;
   for (int b : grown.unattached) {
     std::string markers;
     for (int m : clustered[b]) markers += " " + std::to_string(m);
@@ -654,6 +798,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
               "its markers, or they share too few frames)";
     sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
                            " markers (labelled" + markers + ") joins the skeleton nowhere: " + why);
+    nowhere += (nowhere.empty() ? "" : "; ") + sum.warnings.back();
   }
   if (solved.empty())
     return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
@@ -669,7 +814,7 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
     return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
                                      std::to_string(grown.unattached.size()) + " of " +
                                      std::to_string(bone_count) + " bones join it nowhere (" +
-                                     sum.warnings.back() +
+                                     nowhere +
                                      "); a trial too short or too still to move those bones' "
                                      "joints gives this: calibrate on one that moves every joint"));
   Report(progress, context, "solved joint centres over all frames", 0.85);

@@ -102,6 +102,10 @@ struct SkeletonCalibrationSummary {
   // bone's shape (MergePiecesByShape) or, where the shape is symmetric, by the least turn of the
   // bone across the gap (MergePiecesByTurn).
   int merged_shape_pieces = 0;
+  // Samples left out of the tracks of bones that joined the skeleton nowhere because they lay far
+  // from the bone's cheapest joint with the tree (another marker's samples on a track); the
+  // structure was grown again without them.
+  int samples_off_their_joint = 0;
   // Labelled markers that no bone of the skeleton uses.
   std::vector<int> unused_markers;
   // Of those, the tracks seen in too few frames to show which bone they move with (fewer than

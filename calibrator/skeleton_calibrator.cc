@@ -201,7 +201,8 @@ double Median(std::vector<double> v) {
 // the median residual), twice; when it then costs at most `max_cost`, the samples of `bone`'s
 // tracks whose distance to that joint is off their median by more than `radius_m` (markers sit
 // centimetres apart: a sample that far off is of another marker), or five robust standard
-// deviations where soft tissue moves it more, are left out of `cleaned`. Returns how many.
+// deviations where soft tissue moves it more, are left out of `cleaned`, as long as they are at
+// most 5 % of the bone's samples. Returns how many.
 int DropSamplesOffTheirJoint(const LabelledSequence& seq,
                              const std::vector<std::vector<int>>& clustered,
                              const GrownStructure& grown, int bone,
@@ -213,7 +214,8 @@ int DropSamplesOffTheirJoint(const LabelledSequence& seq,
   for (const auto& j : grown.joints) in_tree[j.bone_b] = 1;
   std::vector<std::pair<double, int>> parents;
   for (int a = 0; a < n; ++a)
-    if (in_tree[a] && std::isfinite(grown.cost[a][bone])) parents.push_back({grown.cost[a][bone], a});
+    if (in_tree[a] && std::isfinite(grown.cost[a][bone]))
+      parents.push_back({grown.cost[a][bone], a});
   std::sort(parents.begin(), parents.end());
   if (parents.size() > 3) parents.resize(3);
   LabelledSequence work = seq;
@@ -248,7 +250,8 @@ int DropSamplesOffTheirJoint(const LabelledSequence& seq,
         std::vector<double> d;
         for (int f : usable)
           if (seq.present(m, f)) {
-            distance[i][f] = (parent.world_from_local[f] * j.centre_in_a - seq.positions[m][f]).norm();
+            distance[i][f] =
+                (parent.world_from_local[f] * j.centre_in_a - seq.positions[m][f]).norm();
             d.push_back(distance[i][f]);
           }
         radius[i] = Median(d);

@@ -190,7 +190,8 @@ INSTANTIATE_TEST_SUITE_P(
     Studio, UnattachedTrace,
     ::testing::Values(testing::kGymStudioCases[0], testing::kGymStudioCases[1],
                       testing::kGymStudioCases[2], testing::kGymStudioCases[3],
-                      testing::kGymStudioCases[4], testing::StudioCase{"UpperSeed4", 4, "upper", 0}),
+                      testing::kGymStudioCases[4],
+                      testing::StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<testing::StudioCase>& info) { return info.param.name; });
 
 }  // namespace

@@ -635,13 +635,43 @@ double FreeDirection(const LabelledSequence& s, const BoneMotion& parent,
 
 namespace {
 
+// Whether the markers' centroid of a child without a joint of its own stands for its far end on
+// the limb's long axis, seen in the child's frame (its shape's origin is that centroid) from the
+// hinge axis through `centre` along `axis`: every marker lies within `max_angle_rad` of the
+// centroid's direction from the axis, and the centroid lies farther from the axis than the
+// markers spread about it. A forearm's markers (one on the forearm, two either side of the
+// wrist) all reach away from the elbow, their centroid on the line to the wrist. A foot's do
+// not: its heel lies behind the ankle's axis and its toes in front, and its centroid, forward of
+// the shank and beside its line, is no point of the limb's line (placed by it, the studio's
+// right ankle came 11.8 mm off).
+bool CentroidOnTheLimbAxis(const BoneMotion& child, const Eigen::Vector3d& centre,
+                           const Eigen::Vector3d& axis, double max_angle_rad) {
+  auto radial = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d d = p - centre;
+    return Eigen::Vector3d(d - d.dot(axis) * axis);
+  };
+  const Eigen::Vector3d reach = radial(Eigen::Vector3d::Zero());
+  if (child.shape.size() < 2 || reach.norm() < 1e-6) return false;
+  double spread = 0;
+  for (const Eigen::Vector3d& p : child.shape) {
+    const Eigen::Vector3d r = radial(p);
+    if (r.norm() < 1e-6 || r.dot(reach) < std::cos(max_angle_rad) * r.norm() * reach.norm())
+      return false;
+    spread += p.squaredNorm();
+  }
+  return reach.norm() > std::sqrt(spread / child.shape.size());
+}
+
 // A hinge (knee, elbow) fits any centre on its axis; the data fix the axis, not the point on it.
 // A joint is taken for a hinge when the child's markers leave its centre free along one
 // direction and that direction is its main rotation axis (FreeDirection; the spread of the
 // rotations alone cannot tell a knee seen through soft tissue from a hip that mostly flexed).
 // Where it has a parent joint P and one child joint D, its centre goes to the point of the axis
 // nearest the line P-D: the axis is perpendicular to the plane the limb bends in, and hip, knee
-// and ankle centres lie in that plane (the leg's mechanical axis), straight or bent.
+// and ankle centres lie in that plane (the leg's mechanical axis), straight or bent. A child
+// without a joint of its own lends its markers' centroid for D where that centroid is on the
+// limb's long axis (CentroidOnTheLimbAxis: a forearm's, not a foot's); elsewhere the centre is
+// left where the fit put it.
 void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>& bones,
                        const std::vector<BoneMotion>& frame_of, const JointEstimationOptions& o,
                        GrownStructure* out) {
@@ -661,7 +691,11 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
         ++distal_count;
       }
     }
-    if (proximal < 0 || distal_count != 1) continue;
+    // A child without a joint of its own (a forearm without a hand) has its far end where its
+    // markers' centroid is, when that centroid is on the limb's long axis (checked below).
+    const bool leaf = distal_count == 0;
+    if (proximal < 0 || distal_count > 1 || (leaf && (!o.place_leaf_hinges || !bones[b].rigid)))
+      continue;
     std::vector<int> frames;
     for (int f = 0; f < static_cast<int>(fa.valid.size()); ++f)
       if (fa.valid[f] && fb.valid[f]) frames.push_back(f);
@@ -694,12 +728,32 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
     // elbows 4-7 mm high along the axis, every frame 1-2 mm.
     const auto& wp = joints[proximal].world;
     const auto& wc = joints[k].world;
-    const auto& wd = joints[distal].world;
+    // The axis in b's frame too: a child with markers enough for a frame of its own (a forearm)
+    // turns it with less soft-tissue noise than a parent framed by two markers and joints.
+    Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
+    Eigen::Vector3d solved_b = Eigen::Vector3d::Zero();
+    for (int f : frames) {
+      const Eigen::Isometry3d b_from_world = fb.world_from_local[f].inverse();
+      u_b += b_from_world.linear() * (fa.world_from_local[f].linear() * u);
+      solved_b += b_from_world * (fa.world_from_local[f] * solved);
+    }
+    const bool child_turns = bones[b].rigid && u_b.norm() > 0.5 * frames.size();
+    u_b.normalize();
+    solved_b /= static_cast<double>(frames.size());
+    if (leaf && !CentroidOnTheLimbAxis(fb, solved_b, u_b, o.max_leaf_marker_angle_rad)) continue;
+    // The far end per frame: the child's joint, or a leaf's markers' centroid (its shape's
+    // origin, carried by its frame).
+    auto far_end = [&](int f) -> Eigen::Vector3d {
+      if (!leaf) return joints[distal].world[f];
+      if (!fb.valid[f]) return MissingPoint();
+      return fb.world_from_local[f].translation();
+    };
     double shift_sum = 0, weight_sum = 0;
     for (int f : frames) {
-      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd[f])) continue;
+      const Eigen::Vector3d wd = far_end(f);
+      if (!IsPresent(wp[f]) || !IsPresent(wc[f]) || !IsPresent(wd)) continue;
       const Eigen::Isometry3d local = fa.world_from_local[f].inverse();
-      const Eigen::Vector3d p = local * wp[f], d2 = local * wd[f] - p;
+      const Eigen::Vector3d p = local * wp[f], d2 = local * wd - p;
       const Eigen::Vector3d w0 = solved - p;
       const double bb = u.dot(d2), cc = d2.dot(d2), dd = u.dot(w0), ee = d2.dot(w0);
       const double denom = cc - bb * bb;
@@ -714,13 +768,6 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
                                                        o.max_hinge_shift_m) * u;
     // The solved centre moves by `shift` along u, from where it was in each frame.
     const double shift = (target - solved).dot(u);
-    // The axis in b's frame too: a child with markers enough for a frame of its own (a forearm)
-    // turns it with less soft-tissue noise than a parent framed by two markers and joints.
-    Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
-    for (int f : frames) u_b += fb.world_from_local[f].linear().transpose() *
-                                (fa.world_from_local[f].linear() * u);
-    const bool child_turns = bones[b].rigid && u_b.norm() > 0.5 * frames.size();
-    u_b.normalize();
     for (int f = 0; f < static_cast<int>(wc.size()); ++f) {
       if (!IsPresent(joints[k].world[f])) continue;
       if (child_turns && fb.valid[f])

@@ -66,6 +66,15 @@ struct JointEstimationOptions {
   // A frame places a hinge centre on its axis by the limb line P-D (the neighbouring joints)
   // only when the line is this far from parallel to the axis (sin^2 of their angle).
   double min_hinge_line_angle_sin2 = 0.25;
+  // Whether a hinge whose child has no joint of its own (a forearm without a hand) is placed on
+  // its axis too, by the line from its parent joint to the child's markers' centroid, where that
+  // centroid is on the limb's long axis: seen along the hinge axis, every child marker within
+  // `max_leaf_marker_angle_rad` of the centroid's direction, and the centroid farther from the
+  // axis than the markers spread about it (a forearm's, not a foot's: its heel lies behind the
+  // ankle's axis). Without it the fit's prior leaves such an elbow at its lateral epicondyle
+  // marker when every upper-arm marker is lateral (CMU 01_01).
+  bool place_leaf_hinges = true;
+  double max_leaf_marker_angle_rad = 0.785;
   // Largest move of a hinge centre along its axis, metres.
   double max_hinge_shift_m = 0.12;
   // Whether a rigid leaf bone attached to a bone of one or two markers (a foot to a shin)
@@ -134,7 +143,9 @@ struct SkeletonStructure {
 // the joint centre, so that it can be a parent in turn. Bones whose best joint costs more than
 // `max_cost_m` stay out. A hinge (the child's markers leave the centre free along the main
 // rotation axis) has its centre put where its axis passes the line between its neighbouring
-// joints (the plane the limb bends in), averaged over every frame. A rigid leaf on a bone of one or two markers (a foot on a
+// joints (the plane the limb bends in; for a child without a joint of its own whose markers'
+// centroid is on the limb's long axis, its parent joint and that centroid), averaged over every
+// frame. A rigid leaf on a bone of one or two markers (a foot on a
 // shin) carries its joint in its own frame, fitted to the parent's own markers.
 struct GrownStructure {
   int root = -1;

@@ -31,3 +31,6 @@ mocap_add_test(NAME calibrator_joint_bound_test SOURCES joint_bound_test.cc
 
 mocap_add_test(NAME calibrator_marker_clustering_test SOURCES marker_clustering_test.cc
   LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_hinge_placement_test SOURCES hinge_placement_test.cc
+  LIBS mocap_calibrator)

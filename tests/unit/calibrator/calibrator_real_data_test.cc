@@ -259,7 +259,11 @@ TEST(CalibratorRealLabelled, Cmu0101FromFileLabelsIsANamedCoarserHumanoid) {
 // elbows) and 27 and 28 mm high. Those are the joint fits' (joint_estimation), not the
 // structure's or the naming's. Every 10th frame from the labels
 // (DISABLED_Cmu0101JointCentresAgainstThePosedAsf): hips 36 / 31 mm high and 33 / 28 behind,
-// shoulders 32 / 33 high, elbows 61 / 58 lateral (where the lateral epicondyle marker is: 60 / 64).
+// shoulders 32 / 29 high and 62 / 20 lateral, elbows 61 / 23 lateral: the left one where its
+// lateral epicondyle marker is (60 / 64 mm lateral), the prior's place, the right one a hinge
+// placed by the line from the shoulder to its forearm markers' centroid (joint_estimation.h,
+// place_leaf_hinges; it was 58 mm lateral, its shoulder 55; the left elbow's freedom, 0.51,
+// fails the hinge test). Humeri 306 / 337 mm either way.
 TEST(CalibratorRealLabelled, DISABLED_Cmu0101FromFileLabels) {
   MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
   Result<LabelledFile> file = LabelledFromFile(path);
@@ -495,6 +499,69 @@ TEST(CalibratorRealLabelled, DISABLED_Cmu0101JointCentresAgainstThePosedAsf) {
               << " mm: " << Mm(OffsetFromAsf(k.world, asf, shoulder, sign)) << ", to the elbow "
               << humerus(k.world, forearm) * 1000 << " mm\n";
   }
+}
+
+// The leaf hinge rule off and on (joint_estimation.h, place_leaf_hinges: an elbow without a hand
+// placed on its axis by the line from its shoulder to its forearm markers' centroid, where that
+// centroid is on the forearm's long axis), from the file's labels: the long bones against 01.asf
+// and the limbs' joint centres against 01.asf posed per frame. 2026-12-15: the right elbow +58
+// -> +23 mm lateral of 01.asf's, its shoulder (put in the elbow's plane by the one-axis rule)
+// +55 -> +20; the left elbow fails the hinge test (freedom 0.51) and stays at +61; the feet are
+// not placed (their heels lie behind the ankles' axes); humeri 305.8 / 337.0 -> 305.8 / 337.2 mm.
+TEST(CalibratorRealLabelled, DISABLED_Cmu0101ArmRulesAgainstThePosedAsf) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  const std::map<std::string, std::string> asf_of = {
+      {"LeftUpperLeg", "lhipjoint"}, {"RightUpperLeg", "rhipjoint"}, {"LeftLowerLeg", "lfemur"},
+      {"RightLowerLeg", "rfemur"},   {"LeftFoot", "ltibia"},          {"RightFoot", "rtibia"},
+      {"LeftUpperArm", "lclavicle"}, {"RightUpperArm", "rclavicle"}, {"LeftLowerArm", "lhumerus"},
+      {"RightLowerArm", "rhumerus"}};
+  for (const bool leaf : {false, true}) {
+    SkeletonCalibrationOptions options;
+    options.joints.place_leaf_hinges = leaf;
+    Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", options);
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    std::cout << "== leaf hinges " << leaf << ": joint cost " << c->summary.joint_cost_m * 1000
+              << " mm\n";
+    ExpectLongBonesMatchTheAsf(c->skeleton, {});
+    const PosedAsf asf = PoseCmu01InTheC3d(c.value());
+    ASSERT_FALSE(asf.frames.empty());
+    for (const auto& j : c->joints) {
+      const auto it = asf_of.find(j.bone);
+      if (it == asf_of.end()) continue;
+      const int side = j.bone.rfind("Left", 0) == 0 ? 1 : -1;
+      std::cout << j.parent << "-" << j.bone << " (" << j.cost_m * 1000 << " mm) vs "
+                << it->second << ": " << Mm(OffsetFromAsf(j.world, asf, it->second, side))
+                << "\n";
+    }
+    for (const auto& w : c->summary.local_frames.one_axis.warnings)
+      std::cout << "one axis: " << w << "\n";
+  }
+}
+
+// The right elbow, a hinge whose forearm has no hand bone, placed on its axis by the line from the
+// shoulder to the forearm markers' centroid (joint_estimation.h, place_leaf_hinges): 23 mm
+// lateral of 01.asf's elbow, where the fit's prior left it at its lateral epicondyle marker, 58
+// mm. Its shoulder, put in the elbow's plane by the one-axis rule, follows: 20 mm lateral, was 55.
+TEST(CalibratorRealLabelled, Cmu0101RightElbowComesMedialOfItsEpicondyleMarker) {
+  MOCAP_REQUIRE_REAL_DATA(path, "cmu/subject01/01_01.c3d");
+  Result<LabelledFile> file = LabelledFromFile(path);
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  Result<SkeletonCalibration> c = CalibrateTrajectories(file->sequence, "01_01.c3d", {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const PosedAsf asf = PoseCmu01InTheC3d(c.value());
+  ASSERT_FALSE(asf.frames.empty());
+  int found = 0;
+  for (const auto& j : c->joints) {
+    if (j.bone != "RightLowerArm" && j.bone != "RightUpperArm") continue;
+    const Eigen::Vector4d d =
+        OffsetFromAsf(j.world, asf, j.bone == "RightLowerArm" ? "rhumerus" : "rclavicle", -1);
+    std::cout << j.bone << ": " << Mm(d) << "\n";
+    EXPECT_LT(std::abs(d[0]), 0.035) << j.bone;
+    ++found;
+  }
+  EXPECT_EQ(found, 2);
 }
 
 // From shuffled clouds 01_01 gives the same named 12-bone humanoid with all 41 markers (the

@@ -12,7 +12,9 @@
 // of its far end from the axis. Each joint placed so is warned: "moved about one axis only".
 // On 01_01 the shoulders (spreads 19.8 / 4.9 / 3.4 and 16.8 / 2.8 / 2.4 degrees) moved 178 and
 // 140 mm laterally into the planes of their elbows: humeri 357 and 368 mm -> 306 and 337 (01.asf
-// 281 and 296). The studio's gym bodies keep their model joint RMS (5.8, 7.0, 5.0, 5.7, 5.4 mm).
+// 281 and 296); since the right elbow is placed on its hinge axis (joint_estimation.h,
+// place_leaf_hinges) the right shoulder moves 104 mm, to 20 mm lateral of 01.asf's, humeri 306
+// and 337. The studio's gym bodies keep their model joint RMS (5.8, 7.0, 5.0, 5.7, 5.4 mm).
 //
 // Joints already placed on their axis as hinges (JointEstimate::hinge) are left alone.
 #pragma once

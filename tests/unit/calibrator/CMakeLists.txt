@@ -34,3 +34,6 @@ mocap_add_test(NAME calibrator_marker_clustering_test SOURCES marker_clustering_
 
 mocap_add_test(NAME calibrator_unattached_bones_test SOURCES unattached_bones_test.cc
   LIBS mocap_calibrator mocap_calibrator_test_data)
+
+mocap_add_test(NAME calibrator_hinge_placement_test SOURCES hinge_placement_test.cc
+  LIBS mocap_calibrator)

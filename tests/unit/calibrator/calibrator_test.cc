@@ -574,19 +574,21 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 on main after the
-// merge of a symmetric bone's pieces by its turn, MergePiecesByTurn): markers on the wrong bone
-// Full41Seed1 1, Seed2 5, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 26.3, 13.5, 4.9,
-// 16.9 mm; worst length 3.0, 6.3, 2.2, 3.2 %. Seed3 is refused ("3 of 15 bones join it
-// nowhere"; until the sort in SplitUnattachedBones was mended it corrupted the heap there, so
-// the 42 markers on a wrong bone measured before may come from a corrupted run). Seed1: the head,
-// hidden whole (frames 1910-2002), is joined again, and the tree lacks the LeftHand (LeftLowerArm
-// 63 mm off). Seed2: RightFoot RMT5 on the Hips (the right leg barely turned all take: its distances
-// to the pelvis's markers vary 2.6-3.5 mm, under the rigid threshold; in the pelvis's frame its
-// residual is 3.5 times the pelvis markers', which the calibration now warns about), RHEE, RTOE
-// on the RightLowerLeg after the re-clustering, RFRM on the RightHand; Seed6: LHEE on the Hips
-// (moved there by MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every
-// marker right, the joints and lengths off as from the trajectories
+// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 evening, after the
+// samples far from a bone's joint were left out of the bones that join nowhere and a forearm
+// without a hand had its elbow placed on its axis): the truth's tree for Full41Seed3,
+// NoLeftArmSeed5 and NoRightLegSeed6 (Seed1 lacks the LeftHand, Seed2 the RightFoot); markers
+// on the wrong bone Full41Seed1 1, Seed2 5, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 8.5, 11.9, 5.4, 4.9, 16.9 mm; worst length
+// 3.0, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3 of 15 bones join it nowhere"): over frames
+// 675-718 the left arm's tracks held the right arm's markers (LELB's track 44 RELB samples), which
+// DropSamplesOffTheirJoint leaves out. Seed1: the tree lacks the LeftHand (its one marker LFIN,
+// a clean track, is clustered onto the forearm: the wrist barely turned). Seed2: RightFoot RMT5
+// on the Hips (the right leg barely turned all take: its distances to the pelvis's markers vary
+// 2.6-3.5 mm, under the rigid threshold; in the pelvis's frame its residual is 3.5 times the
+// pelvis markers', which the calibration warns about), RHEE, RTOE on the RightLowerLeg (foot and
+// shank one bone: the ankle barely turned), RFRM on the RightHand, LFIN on the LeftLowerArm;
+// Seed6: LHEE on the Hips (moved there by MoveJointMarkersToParents), LKNE and LTOE on the
+// LeftLowerLeg. Seed5: every marker right, the joints and lengths off as from the trajectories
 // (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
@@ -625,9 +627,10 @@ INSTANTIATE_TEST_SUITE_P(
 // arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From
 // the truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone,
 // joints 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints
-// and lengths stays disabled for every body). Not met from the clouds (measured again
-// 2026-12-15): refused before the naming, "3 of 8 bones join it nowhere" (a one-marker bone's
-// cheapest joint 81 mm). It had come as one bone of 11 markers (pelvis and chest) named Hips with
+// and lengths stays disabled for every body). From the clouds (2026-12-15 evening) the same tree
+// and names, no marker on a wrong bone, model joints 2.2 mm, worst length 2.2 %: the RELB track
+// held 25 LELB samples (frames 2375-2399), which refused it ("3 of 9 bones join it nowhere")
+// until DropSamplesOffTheirJoint left them out. It had come as one bone of 11 markers (pelvis and chest) named Hips with
 // a 3-marker LeftUpperLeg on it (29 markers on a wrong bone); the naming now gives no leg to a
 // bone without a shin or with its joint near the arms' and the head's, and names a one-bone trunk
 // that reaches the pelvis Hips (template_matching_test.cc). Without its pelvis's markers (from

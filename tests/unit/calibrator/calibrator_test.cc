@@ -577,18 +577,19 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
 // Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 evening, after the
 // samples far from a bone's joint were left out of the bones that join nowhere and a forearm
 // without a hand had its elbow placed on its axis): the truth's tree for Full41Seed3,
-// NoLeftArmSeed5 and NoRightLegSeed6 (Seed1 lacks the LeftHand, Seed2 the RightFoot); markers
-// on the wrong bone Full41Seed1 1, Seed2 5, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 8.5, 11.9, 5.4, 4.9, 16.9 mm; worst length
-// 3.0, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3 of 15 bones join it nowhere"): over frames
-// 675-718 the left arm's tracks held the right arm's markers (LELB's track 44 RELB samples), which
-// DropSamplesOffTheirJoint leaves out. Seed1: the tree lacks the LeftHand (its one marker LFIN,
-// a clean track, is clustered onto the forearm: the wrist barely turned). Seed2: RightFoot RMT5
-// on the Hips (the right leg barely turned all take: its distances to the pelvis's markers vary
-// 2.6-3.5 mm, under the rigid threshold; in the pelvis's frame its residual is 3.5 times the
-// pelvis markers', which the calibration warns about), RHEE, RTOE on the RightLowerLeg (foot and
-// shank one bone: the ankle barely turned), RFRM on the RightHand, LFIN on the LeftLowerArm;
-// Seed6: LHEE on the Hips (moved there by MoveJointMarkersToParents), LKNE and LTOE on the
-// LeftLowerLeg. Seed5: every marker right, the joints and lengths off as from the trajectories
+// NoLeftArmSeed5 and NoRightLegSeed6 (Seed1 lacks the LeftHand, Seed2 the RightFoot); markers on
+// the wrong bone Full41Seed1 1, Seed2 5, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint
+// RMS 8.5, 11.9, 5.4, 4.9, 16.9 mm; worst length 3.0, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3
+// of 15 bones join it nowhere"): over frames 675-718 the left arm's tracks held the right arm's
+// markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1: the
+// tree lacks the LeftHand (its one marker LFIN, a clean track, is clustered onto the forearm: the
+// wrist barely turned). Seed2: RightFoot RMT5 on the Hips (the right leg barely turned all take:
+// its distances to the pelvis's markers vary 2.6-3.5 mm, under the rigid threshold; in the pelvis's
+// frame its residual is 3.5 times the pelvis markers', which the calibration warns about), RHEE,
+// RTOE on the RightLowerLeg (foot and shank one bone: the ankle barely turned), RFRM on the
+// RightHand, LFIN on the LeftLowerArm; Seed6: LHEE on the Hips (moved there by
+// MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every marker right, the
+// joints and lengths off as from the trajectories
 // (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
@@ -624,18 +625,18 @@ INSTANTIATE_TEST_SUITE_P(
 
 // An upper body (no legs): the trunk is a chain pelvis - chest - head whose two ends are both
 // leaves, so the structure allows either end as the Hips; the template's trunk-order term (the
-// arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From
-// the truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone,
-// joints 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints
-// and lengths stays disabled for every body). From the clouds (2026-12-15 evening) the same tree
-// and names, no marker on a wrong bone, model joints 2.2 mm, worst length 2.2 %: the RELB track
-// held 25 LELB samples (frames 2375-2399), which refused it ("3 of 9 bones join it nowhere")
-// until DropSamplesOffTheirJoint left them out. It had come as one bone of 11 markers (pelvis and chest) named Hips with
-// a 3-marker LeftUpperLeg on it (29 markers on a wrong bone); the naming now gives no leg to a
-// bone without a shin or with its joint near the arms' and the head's, and names a one-bone trunk
-// that reaches the pelvis Hips (template_matching_test.cc). Without its pelvis's markers (from
-// the truth's trajectories) it is rooted at the Chest and its sides come from the head's markers
-// forward of the shoulders' plane (6 mm): every marker on its bone.
+// arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From the
+// truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone, joints
+// 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints and lengths
+// stays disabled for every body). From the clouds (2026-12-15 evening) the same tree and names, no
+// marker on a wrong bone, model joints 2.2 mm, worst length 2.2 %: the RELB track held 25 LELB
+// samples (frames 2375-2399), which refused it ("3 of 9 bones join it nowhere") until
+// DropSamplesOffTheirJoint left them out. It had come as one bone of 11 markers (pelvis and chest)
+// named Hips with a 3-marker LeftUpperLeg on it (29 markers on a wrong bone); the naming now gives
+// no leg to a bone without a shin or with its joint near the arms' and the head's, and names a
+// one-bone trunk that reaches the pelvis Hips (template_matching_test.cc). Without its pelvis's
+// markers (from the truth's trajectories) it is rooted at the Chest and its sides come from the
+// head's markers forward of the shoulders' plane (6 mm): every marker on its bone.
 INSTANTIATE_TEST_SUITE_P(
     UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),

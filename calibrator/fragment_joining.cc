@@ -57,13 +57,6 @@ class TrackJoiner {
   // by the shape they form: the distances between them, and their handedness.
   int GroupRound(int* joins);
   LabelledSequence Result(MarkerLabellingSummary* summary) const;
-  // Ends the close-pair hold (CloseCompanionCouldBe): once the rounds have nothing else left to
-  // join, no partner that could tell the pair apart will be joined across the gap any more, and
-  // the held joins are decided on their own evidence like any other. Whether any join was held.
-  bool ReleaseClosePairHolds() {
-    hold_close_pairs_ = false;
-    return held_close_pair_;
-  }
 
  private:
   PairStats& S(int a, int b) { return stats_[static_cast<size_t>(a) * fragments_.size() + b]; }
@@ -86,12 +79,6 @@ class TrackJoiner {
   // partners cannot tell which of the two markers y is (a wrist pair, equally far from a
   // shoulder that held still beside the arm), and the join waits for other evidence.
   bool RivalFitsAsWell(int x, int y, const Evidence& e, double error) const;
-  // Whether x has a close companion (a track seen with x, rigid with it and nearer than
-  // `close_pair_m`: the other marker of a wrist pair) that is not seen with y, and none of the
-  // partners in `e` seen with that companion is at clearly different distances from it and from
-  // x (`close_pair_told_apart_m`): then those partners cannot tell whether y is x's marker or
-  // the companion's (a shoulder, an elbow, a knee equally far from both wrist markers).
-  bool CloseCompanionCouldBe(int x, int y, const Evidence& e) const;
   // Whether evidence `e` is enough to join a and b in a rigidity round.
   bool RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const;
   int Seen(int track) const;
@@ -149,8 +136,6 @@ class TrackJoiner {
   // Fragments seen in each frame, and the track each fragment belongs to.
   std::vector<std::vector<int>> at_frame_;
   std::vector<int> owner_;
-  bool hold_close_pairs_ = true;
-  bool held_close_pair_ = false;
 };
 
 void TrackJoiner::AccumulateStats() {
@@ -408,29 +393,6 @@ bool TrackJoiner::RivalFitsAsWell(int x, int y, const Evidence& e, double error)
   return false;
 }
 
-bool TrackJoiner::CloseCompanionCouldBe(int x, int y, const Evidence& e) const {
-  constexpr int kMinCompared = 3;
-  for (int c = 0; c < static_cast<int>(fragments_.size()); ++c) {
-    if (!alive_[c] || c == x || c == y) continue;
-    const PairStats& s = S(x, c);
-    if (s.n < o_.min_overlap_frames || s.mean() >= o_.close_pair_m ||
-        s.stddev() >= o_.rigid_distance_std_m || !Disjoint(c, y))
-      continue;
-    // The partners seen with the companion compare its distances with x's; one that was never
-    // seen with it says nothing either way.
-    bool told_apart = false, compared = false;
-    for (int k = 0; k < e.kept() && !told_apart; ++k) {
-      const int r = e.supporters[k];
-      const PairStats& cr = S(c, r);
-      if (cr.n < kMinCompared) continue;
-      compared = true;
-      told_apart = std::abs(cr.mean() - S(x, r).mean()) > o_.close_pair_told_apart_m;
-    }
-    if (compared && !told_apart) return true;
-  }
-  return false;
-}
-
 bool TrackJoiner::RigidJoinAcceptable(int a, int b, const Evidence& e, int min_support) const {
   // One partner is weak evidence (over a short fragment, a partner across a joint that held
   // still looks rigid): the relations to the rest of the body must not contradict it either.
@@ -507,17 +469,6 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
     if (o_.wait_for_rivals_over_frames &&
         (RivalFitsAsWell(j.a, j.b, e, e.error) || RivalFitsAsWell(j.b, j.a, e, e.error)))
       continue;
-    // Partners equally far from the two markers of a close pair cannot tell them apart: such a
-    // join waits for a partner that can (the forearm's marker, the hand's) to be joined across
-    // the gap.
-    if (hold_close_pairs_ &&
-        (CloseCompanionCouldBe(j.a, j.b, e) || CloseCompanionCouldBe(j.b, j.a, e))) {
-      // A held join still keeps its sides' worse candidates out of this round, as it would had
-      // it been made.
-      touched[j.a] = touched[j.b] = 1;
-      held_close_pair_ = true;
-      continue;
-    }
     touched[j.a] = touched[j.b] = 1;
     DropSharedSamples(j.a, j.b, e);
     Merge(j.a, j.b);
@@ -1001,21 +952,15 @@ LabelledSequence JoinFragments(std::vector<Fragment> fragments, int frame_count,
       if (joiner.RigidityRound(1, &summary->rigidity_joins) == 0) break;
     }
   };
-  auto converge = [&] {
-    rigidity();
-    for (;;) {
-      if (joiner.ContinuityRound(&summary->continuity_joins) > 0 ||
-          joiner.GroupRound(&summary->rigidity_joins) > 0) {
-        rigidity();
-        continue;
-      }
-      break;
+  rigidity();
+  for (;;) {
+    if (joiner.ContinuityRound(&summary->continuity_joins) > 0 ||
+        joiner.GroupRound(&summary->rigidity_joins) > 0) {
+      rigidity();
+      continue;
     }
-  };
-  converge();
-  // The joins held back for a close pair's partners that could tell it apart: those partners
-  // are joined across the gap by now or never will be.
-  if (joiner.ReleaseClosePairHolds()) converge();
+    break;
+  }
   return joiner.Result(summary);
 }
 

@@ -91,23 +91,6 @@ struct MarkerLabellingOptions {
   // dropouts 53 -> 54 and with limb dropouts 65 -> 67 tracks at the same purity (joins by one
   // partner that a foot's or the torso's other marker at that partner's distance holds back).
   bool wait_for_rivals_over_frames = true;
-  // A join waits while one side has a close companion (a track seen with it, rigid with it and
-  // nearer than `close_pair_m`: the other marker of a wrist pair, 5-7 cm away) that is not seen
-  // with the other side, unless one of the join's agreeing partners is at distances from the
-  // companion and from that side that differ by more than `close_pair_told_apart_m`: a shoulder,
-  // an elbow or a knee equally far from both wrist markers cannot tell which of the two the other
-  // side is, the forearm's or the hand's marker can, once it has been joined across the gap.
-  // A held join keeps its sides out of the round's other joins, and the hold ends once the
-  // rounds have nothing else left to join (the partners that could tell the pair apart were never
-  // seen across the gap): the held joins are then decided on their own evidence. A hold that
-  // never ended, and let a side's worse candidate be joined meanwhile, put 23 markers of the Kirk
-  // body's two-marker bones on a wrong bone (joints 6.94 -> 518.6 mm). 0 turns the rule off.
-  // Measured against off (2026-12-15, tracks / purity): full41 seed 4 41 / 0.99857 ->
-  // 41 / 0.99982, upper seed 3 29 / 0.99755 -> 27 / 0.99984, random seed 6 57 / 0.98842 ->
-  // 56 / 0.99145, the other studio sets and Kirk unchanged; a partner seen fewer than 3 frames
-  // with the companion is no comparison (full41 seed 1 then 45 tracks, not 46).
-  double close_pair_m = 0.1;
-  double close_pair_told_apart_m = 0.008;
   // Frames two tracks may share and still be joined by rigid partners (at least
   // `min_join_support` of them): a ghost that follows a marker for a few frames hands its track
   // over to the marker, so the track starts beside the marker's own (the studio's ghosts live up

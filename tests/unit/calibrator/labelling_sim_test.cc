@@ -209,125 +209,6 @@ TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
               (labelled.positions[x_track][700] - truth[2][700]).norm() < 1e-12);
 }
 
-// Exact fragments of markers on one body, and the truth marker of each fragment: per labelled
-// track, the number of truth markers whose samples it holds (0 for a track of no fragment).
-std::vector<int> MarkersPerTrack(const LabelledSequence& labelled,
-                                 const std::vector<std::vector<Eigen::Vector3d>>& truth) {
-  std::vector<int> markers(labelled.marker_count(), 0);
-  for (int t = 0; t < labelled.marker_count(); ++t)
-    for (const auto& marker : truth) {
-      bool holds = false;
-      for (int f = 0; f < labelled.frame_count && !holds; ++f)
-        holds = labelled.present(t, f) && (labelled.positions[t][f] - marker[f]).norm() < 1e-12;
-      markers[t] += holds;
-    }
-  return markers;
-}
-
-// A forearm's wrist pair W1, W2 (6 cm apart) and its forearm marker F, and two markers of the
-// trunk far away (S at 0.45 m, K at 0.86 m), each about 4 mm farther from W2 than from W1, that
-// the arm holds still beside for the whole take. The arm is hidden whole in frames 400-499 and
-// comes back shifted by the few millimetres that put W2 at W1's distances from S and K: S and K
-// agree on W1's first piece being W2's second (at the noise level), while W2's first piece, seen
-// with W1's, fits them 4 mm worse and so is no rival (RivalFitsAsWell), and the right joins are
-// no candidates. F, the one partner near the pair that tells its two markers apart (21 mm
-// difference), is not seen with both sides. Only the rule that partners equally far from a
-// close pair's two markers cannot tell them apart holds the far partners' join back; the arm's
-// three pieces are then joined by their shape. No track may carry two markers; with the rule off
-// (close_pair_m 0) the far partners' join is made.
-TEST(CalibratorFragmentJoining, FarPartnersDoNotJoinAClosePairAcrossAGap) {
-  constexpr int kFrames = 1000, kGapFirst = 400, kGapLast = 499;
-  const Eigen::Vector3d w1(0.03, 0, 0), w2(-0.03, 0, 0), forearm(0.04, 0.1, 0.02);
-  const Eigen::Vector3d far[2] = {{0.03, 0.43, 0.12}, {0.057, 0.1, -0.85}};
-  // The shift of the arm that puts W2 at W1's distances from S and K (Gauss-Newton, least norm).
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
-  for (int iteration = 0; iteration < 5; ++iteration) {
-    Eigen::Matrix<double, 2, 3> jacobian;
-    Eigen::Vector2d residual;
-    for (int i = 0; i < 2; ++i) {
-      const Eigen::Vector3d from = w2 + shift - far[i];
-      jacobian.row(i) = from.normalized().transpose();
-      residual(i) = (w1 - far[i]).norm() - from.norm();
-    }
-    shift += jacobian.transpose() * (jacobian * jacobian.transpose()).inverse() * residual;
-  }
-  for (const Eigen::Vector3d& p : far) {
-    ASSERT_NEAR((w2 + shift - p).norm(), (w1 - p).norm(), 1e-6);
-    ASSERT_GT((w2 - p).norm() - (w1 - p).norm(), 0.0035);  // beyond the rival test's tolerance
-  }
-  std::mt19937_64 rng(11);
-  std::normal_distribution<double> noise(0, 0.0005);
-  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
-  // Markers S, K, F, W1, W2.
-  std::vector<std::vector<Eigen::Vector3d>> truth(5, std::vector<Eigen::Vector3d>(kFrames));
-  for (int f = 0; f < kFrames; ++f) {
-    const Eigen::Isometry3d body = TurningBody(f);
-    const Eigen::Vector3d moved = f > kGapLast ? shift : Eigen::Vector3d::Zero();
-    truth[0][f] = body * far[0] + jitter();
-    truth[1][f] = body * far[1] + jitter();
-    truth[2][f] = body * (forearm + moved) + jitter();
-    truth[3][f] = body * (w1 + moved) + jitter();
-    truth[4][f] = body * (w2 + moved) + jitter();
-  }
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
-  std::vector<Fragment> fragments = {fragment(0, 0, kFrames - 1), fragment(1, 0, kFrames - 1)};
-  for (int m = 2; m < 5; ++m) {
-    fragments.push_back(fragment(m, 0, kGapFirst - 1));
-    fragments.push_back(fragment(m, kGapLast + 1, kFrames - 1));
-  }
-  MarkerLabellingSummary summary;
-  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
-  for (int n : MarkersPerTrack(labelled, truth)) EXPECT_EQ(n, 1);
-  MarkerLabellingOptions off;
-  off.close_pair_m = 0;
-  MarkerLabellingSummary summary_off;
-  const std::vector<int> without =
-      MarkersPerTrack(JoinFragments(fragments, kFrames, 120.0, off, &summary_off), truth);
-  EXPECT_EQ(*std::max_element(without.begin(), without.end()), 2)
-      << "the far partners' join is the trap this test is about";
-}
-
-// The same forearm through the same gap without the shift, S and K placed where they are
-// equally far from both wrist markers, and F seen throughout: F, 0.1 m from the pair and 21 mm
-// nearer W1 than W2, tells them apart, so the close pair's pieces are joined across the gap,
-// each to its own.
-TEST(CalibratorFragmentJoining, ANearPartnerJoinsAClosePairAcrossAGap) {
-  constexpr int kFrames = 1000, kGapFirst = 400, kGapLast = 499;
-  const Eigen::Vector3d w1(0.03, 0, 0), w2(-0.03, 0, 0), forearm(0.04, 0.1, 0.02);
-  const Eigen::Vector3d s(0, 0.43, 0.12), k(0, 0.1, -0.85);
-  std::mt19937_64 rng(13);
-  std::normal_distribution<double> noise(0, 0.0005);
-  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
-  std::vector<std::vector<Eigen::Vector3d>> truth(5, std::vector<Eigen::Vector3d>(kFrames));
-  for (int f = 0; f < kFrames; ++f) {
-    const Eigen::Isometry3d body = TurningBody(f);
-    truth[0][f] = body * s + jitter();
-    truth[1][f] = body * k + jitter();
-    truth[2][f] = body * forearm + jitter();
-    truth[3][f] = body * w1 + jitter();
-    truth[4][f] = body * w2 + jitter();
-  }
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
-  std::vector<Fragment> fragments = {fragment(0, 0, kFrames - 1), fragment(1, 0, kFrames - 1),
-                                     fragment(2, 0, kFrames - 1)};
-  for (int m = 3; m < 5; ++m) {
-    fragments.push_back(fragment(m, 0, kGapFirst - 1));
-    fragments.push_back(fragment(m, kGapLast + 1, kFrames - 1));
-  }
-  MarkerLabellingSummary summary;
-  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
-  EXPECT_EQ(labelled.marker_count(), 5);
-  for (int n : MarkersPerTrack(labelled, truth)) EXPECT_EQ(n, 1);
-}
-
 struct LabellingScore {
   int tracks = 0;
   // Tracks whose majority truth is a ghost, and truth markers that own more than one track.
@@ -509,10 +390,7 @@ TEST(CalibratorLabellingDemoTake, NoTrackCarriesAnotherMarkersSamples) {
 // 0.99301, 876 LWRB samples on LWRA's track. With a join waiting while another track seen with
 // one side fits the partners' distances of the other side as well over that side's frames
 // (`wait_for_rivals_over_frames`, on by default since 2026-12-15: see its comment): 41 tracks,
-// purity 0.99857, an LWRA piece still on LWRB's track, joined by LSHO, LKNE and LELB, all three
-// equally far from both wrist markers. With such a join waiting while the piece's close companion
-// (LWRB's piece seen with it) is not told apart by any of them (`close_pair_m`): 41 tracks,
-// purity 0.99982.
+// purity 0.99857 (not yet the 0.999 of the sets below).
 TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkersApart) {
   sim::ScenarioOptions o;
   o.name = "gym";
@@ -531,7 +409,7 @@ TEST(CalibratorLabellingWristPair, NoJoinByPartnersThatCannotTellTheWristMarkers
               s.tracks, s.split_markers, s.purity, s.most_foreign_samples, s.diagnosis.c_str());
   EXPECT_EQ(s.split_markers, 0);
   EXPECT_EQ(s.tracks, 41);
-  EXPECT_GT(s.purity, 0.999);
+  EXPECT_GT(s.purity, 0.998);
 }
 
 std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
@@ -548,21 +426,13 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
 // of the head were refused as mirror images). full41 seed 2: 41 tracks, 0.99937; it had 43, as
 // RFRM's middle piece began beside RFRM's own track (a ghost the tracker followed first) and so
 // could never join it, and blocked the later piece as a rival; a join by rigid partners may now
-// drop up to 12 shared frames. full41 seed 4: 41 tracks, 0.99982, and upper seed 3: 27 tracks
-// for 27, 0.99984 (met 2026-12-15 evening, from 41 / 0.99857 and 29 / 0.99755), once a join waits
-// while a close companion of one side (the other wrist marker) is not told apart from it by any
-// of the join's partners (`close_pair_m`): upper seed 3's RWRA piece had gone onto RWRB's track
-// by RBAC alone, and with it a LFHD piece onto RUPA's.
+// drop up to 12 shared frames.
 INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
-                         ::testing::Values(Case{"no-left-arm", 5}, Case{"full41", 2},
-                                           Case{"full41", 4}, Case{"upper", 3}),
-                         CaseName);
+                         ::testing::Values(Case{"no-left-arm", 5}, Case{"full41", 2}), CaseName);
 
-// Not met yet (2026-12-15 evening; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984;
-// random seed 6: 56 for 51, 0.99145 (57, 0.98842 before the close-pair rule); the demo's take
-// (seed 7, 10 % occlusion, above): 42 for 41, 1.00000. Earlier (2026-12-15): full41 seed 1: 45,
-// 0.99984; seed 4: 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56, 0.98469; the
-// demo's take 43, 1.00000. Before the joins over shared frames and the
+// Not met yet (2026-12-15; tracks for markers, purity): full41 seed 1: 45 for 41, 0.99984; seed 4:
+// 43, 0.99301; upper seed 3: 29 for 27, 0.99755; random seed 6: 56 for 51, 0.98469; the demo's take
+// (seed 7, 10 % occlusion, above): 43 for 41, 1.00000. Before the joins over shared frames and the
 // relaxed ranges for a rigid group that kept its place relative to its neighbour across the gap:
 // 45, 44, 31, 56 tracks and 0.99984, 0.99421, 0.99746, 0.98705 (demo 43, 0.99993). Before the
 // handedness test asked for a tetrahedron thicker than the join tolerance: 45, 45, 37, 59 tracks
@@ -602,6 +472,7 @@ INSTANTIATE_TEST_SUITE_P(Sets, LabellingGym,
 // --gtest_also_run_disabled_tests.
 INSTANTIATE_TEST_SUITE_P(DISABLED_Sets, LabellingGym,
                          ::testing::Values(Case{"full41", 7, 0.1}, Case{"full41", 1},
+                                           Case{"full41", 4}, Case{"upper", 3},
                                            Case{"random", 6}),
                          CaseName);
 

@@ -584,26 +584,26 @@ FrameFollowing FollowFrame(const LabelledSequence& sequence, const std::vector<i
   return FollowFrameOn(EvenlySpreadFrames(sequence, frames), bone, track);
 }
 
-std::vector<OffFramePlacement> PlaceTracksOffTheirFrame(
+std::vector<OffFrameTrack> JudgeTracksOffTheirFrame(
     const LabelledSequence& sequence, const MarkerClusteringOptions& options,
     const std::vector<std::vector<int>>& candidates_of_bone,
-    std::vector<std::vector<int>>* bones) {
-  std::vector<OffFramePlacement> out;
+    const std::vector<std::vector<int>>& bones) {
+  std::vector<OffFrameTrack> out;
   std::vector<double> ratio;
-  const std::vector<int> off = TracksOffTheirFrame(sequence, options, *bones, &ratio);
+  const std::vector<int> off = TracksOffTheirFrame(sequence, options, bones, &ratio);
   if (off.empty()) return out;
   const LabelledSequence s = EvenlySpreadFrames(sequence, options.union_fit_frames);
   for (size_t i = 0; i < off.size(); ++i) {
-    OffFramePlacement p;
+    OffFrameTrack p;
     p.track = off[i];
     p.ratio_here = ratio[i];
-    for (size_t b = 0; b < bones->size() && p.from_bone < 0; ++b)
-      if (std::find((*bones)[b].begin(), (*bones)[b].end(), p.track) != (*bones)[b].end())
+    for (size_t b = 0; b < bones.size() && p.from_bone < 0; ++b)
+      if (std::find(bones[b].begin(), bones[b].end(), p.track) != bones[b].end())
         p.from_bone = static_cast<int>(b);
     if (p.from_bone < 0 || p.from_bone >= static_cast<int>(candidates_of_bone.size())) continue;
     for (int c : candidates_of_bone[p.from_bone]) {
-      if (c == p.from_bone || c < 0 || c >= static_cast<int>(bones->size())) continue;
-      FrameFollowing f = FollowFrameOn(s, (*bones)[c], p.track);
+      if (c == p.from_bone || c < 0 || c >= static_cast<int>(bones.size())) continue;
+      FrameFollowing f = FollowFrameOn(s, bones[c], p.track);
       f.bone = c;
       if (std::isfinite(f.residual_m) && std::isfinite(f.members_m) && f.members_m > 0)
         p.candidates.push_back(f);
@@ -616,15 +616,9 @@ std::vector<OffFramePlacement> PlaceTracksOffTheirFrame(
                                                   : std::numeric_limits<double>::infinity();
       if (best.ratio() <= options.follow_ratio &&
           best.ratio() <= options.follow_margin * std::min(next, p.ratio_here))
-        p.to_bone = best.bone;
+        p.follows_bone = best.bone;
     }
     out.push_back(std::move(p));
-  }
-  // Moved after every track was judged, each against the bones as the clustering left them.
-  for (const OffFramePlacement& p : out) {
-    if (p.to_bone < 0) continue;
-    std::erase((*bones)[p.from_bone], p.track);
-    (*bones)[p.to_bone].push_back(p.track);
   }
   return out;
 }

@@ -69,7 +69,7 @@ struct MarkerClusteringOptions {
   // 4.5-6 mm (3.5-4.2 times); the members of a bone within 1.2 times their median, of a foot and
   // shank that moved as one 1.7.
   double off_frame_ratio = 2.5;
-  // PlaceTracksOffTheirFrame: such a track goes to a candidate bone only when its residual in
+  // JudgeTracksOffTheirFrame: such a track follows a candidate bone only when its residual in
   // that bone's frame is at most this many times the median of the bone's members' own...
   double follow_ratio = 1.5;
   // ...and that ratio is at most this fraction of every other candidate's (and of its own
@@ -168,12 +168,12 @@ struct FrameFollowing {
   double ratio() const { return residual_m / members_m; }
 };
 
-// One track found off its bone's frame (TracksOffTheirFrame) and where it was put.
-struct OffFramePlacement {
+// One track found off its bone's frame (TracksOffTheirFrame) and the frame it follows.
+struct OffFrameTrack {
   int track = -1;
   int from_bone = -1;
-  // The bone it went to; -1 when it stayed (no candidate held it clearly).
-  int to_bone = -1;
+  // The candidate bone whose frame it clearly follows; -1 when none does.
+  int follows_bone = -1;
   // Its residual in its own bone's frame over the median of that bone's members'.
   double ratio_here = 0;
   // How it follows every candidate bone, best first.
@@ -187,14 +187,15 @@ FrameFollowing FollowFrame(const LabelledSequence& sequence, const std::vector<i
 // on the pelvis), a bone's frame can: every track TracksOffTheirFrame finds is compared with the
 // frames of `candidates_of_bone[b]` for the bone b it is on (the bones that may hold it: the
 // bones below it in the structure, the limb it hangs from), those of four markers or more. It
-// goes to the one whose frame it follows at most `follow_ratio` times that bone's members' own
+// follows the one whose frame leaves it at most `follow_ratio` times that bone's members' own
 // residual, when that ratio is at most `follow_margin` times every other candidate's and its
-// own bone's; else it stays where it is. Every track is judged against the bones as they came,
-// then moved. Returns every track judged, moved or not.
-std::vector<OffFramePlacement> PlaceTracksOffTheirFrame(
+// own bone's; else none. Nothing is moved: moving such a track into the frame it follows made
+// the studio's gym worse (that frame was a foot fused with its shank), so the calibration names
+// it in a warning. Returns every track judged.
+std::vector<OffFrameTrack> JudgeTracksOffTheirFrame(
     const LabelledSequence& sequence, const MarkerClusteringOptions& options,
     const std::vector<std::vector<int>>& candidates_of_bone,
-    std::vector<std::vector<int>>* markers_of_bone);
+    const std::vector<std::vector<int>>& markers_of_bone);
 
 // For every bone (0..bone_count-1) the bones below it in a tree given by its (parent, child)
 // edges: the children, theirs, and so on.

@@ -761,15 +761,15 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
   // a foot fused with its shank), but named, with the bone below whose frame it follows.
   std::vector<std::pair<int, int>> edges;
   for (const auto& j : grown.joints) edges.push_back({j.bone_a, j.bone_b});
-  std::vector<std::vector<int>> placed = clustered;
-  for (const OffFramePlacement& p : PlaceTracksOffTheirFrame(
-           seq, options.clustering, BonesBelow(static_cast<int>(placed.size()), edges), &placed)) {
+  for (const OffFrameTrack& p : JudgeTracksOffTheirFrame(
+           seq, options.clustering, BonesBelow(static_cast<int>(clustered.size()), edges),
+           clustered)) {
     char ratio[96];
     std::snprintf(ratio, sizeof ratio, "%.1f times their residual there", p.ratio_here);
-    if (p.to_bone >= 0)  // named by a track of that bone: the bones are renumbered below
+    if (p.follows_bone >= 0)  // named by a track of that bone: the bones are renumbered below
       std::snprintf(ratio + std::strlen(ratio), sizeof ratio - std::strlen(ratio),
                     "; in the frame of track %d's bone below it %.1f",
-                    clustered[p.to_bone].front(), p.candidates[0].ratio());
+                    clustered[p.follows_bone].front(), p.candidates[0].ratio());
     sum.warnings.push_back("track " + std::to_string(p.track) +
                            " keeps its distances to the markers of its bone but does not follow "
                            "its frame (" + ratio + "): its bone is a guess");

@@ -154,14 +154,17 @@ TEST(CalibratorClusteringStillLeg, FootMarkerOnThePelvisGoesToTheLegItFollows) {
     std::vector<std::vector<int>> bones = {scene.pelvis, scene.chest, scene.leg};
     bones[0].push_back(heel);
     std::erase(bones[2], heel);
-    const std::vector<OffFramePlacement> placed =
-        PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones);
+    const std::vector<OffFrameTrack> placed =
+        JudgeTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), bones);
     ASSERT_EQ(placed.size(), 1u) << "seed " << seed;
     EXPECT_EQ(placed[0].track, heel);
     EXPECT_EQ(placed[0].from_bone, 0);
-    EXPECT_EQ(placed[0].to_bone, 2) << "seed " << seed;
+    ASSERT_EQ(placed[0].follows_bone, 2) << "seed " << seed;
     ASSERT_EQ(placed[0].candidates.size(), 2u);
     EXPECT_LT(placed[0].candidates[0].ratio(), 1.3);
+    // Moved into the bone it follows, the heel makes the truth's bones again.
+    std::erase(bones[placed[0].from_bone], heel);
+    bones[placed[0].follows_bone].push_back(heel);
     std::sort(bones[2].begin(), bones[2].end());
     EXPECT_EQ(bones[2], scene.leg);
     EXPECT_EQ(bones[0], scene.pelvis);
@@ -186,11 +189,11 @@ TEST(CalibratorClusteringStillLeg, ABoneOfThreeIsNoEvidence) {
       bones[0].push_back(heel);
       std::erase(bones[3], heel);
       const std::vector<std::vector<int>> before = bones;
-      const std::vector<OffFramePlacement> placed =
-          PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones);
+      const std::vector<OffFrameTrack> placed =
+          JudgeTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), bones);
       ASSERT_EQ(placed.size(), 1u) << "seed " << seed << " knee " << knee_rad;
       EXPECT_EQ(placed[0].track, heel);
-      EXPECT_EQ(placed[0].to_bone, -1) << "seed " << seed << " knee " << knee_rad;
+      EXPECT_EQ(placed[0].follows_bone, -1) << "seed " << seed << " knee " << knee_rad;
       ASSERT_EQ(placed[0].candidates.size(), 1u);  // the chest
       EXPECT_EQ(placed[0].candidates[0].bone, 1);
       EXPECT_EQ(bones, before);
@@ -212,17 +215,17 @@ TEST(CalibratorClusteringStillLeg, FootMarkerStaysWhenNoFrameIsClearlyBest) {
   const std::vector<std::vector<int>> before = bones;
   MarkerClusteringOptions strict;
   strict.follow_margin = 1.0 / 50;
-  const std::vector<OffFramePlacement> placed =
-      PlaceTracksOffTheirFrame(scene.sequence, strict, BelowThePelvis(bones.size()), &bones);
+  const std::vector<OffFrameTrack> placed =
+      JudgeTracksOffTheirFrame(scene.sequence, strict, BelowThePelvis(bones.size()), bones);
   ASSERT_EQ(placed.size(), 1u);
-  EXPECT_EQ(placed[0].to_bone, -1);
+  EXPECT_EQ(placed[0].follows_bone, -1);
   EXPECT_EQ(bones, before);
   // Nor when the best is far above its members' own (asked for half of it).
   MarkerClusteringOptions tight;
   tight.follow_ratio = 0.5;
-  EXPECT_EQ(PlaceTracksOffTheirFrame(scene.sequence, tight, BelowThePelvis(bones.size()), &bones)
+  EXPECT_EQ(JudgeTracksOffTheirFrame(scene.sequence, tight, BelowThePelvis(bones.size()), bones)
                 .at(0)
-                .to_bone,
+                .follows_bone,
             -1);
   EXPECT_EQ(bones, before);
 }
@@ -234,7 +237,7 @@ TEST(CalibratorClusteringStillLeg, TruthBonesStayAsTheyAre) {
                                                scene.shank};
   std::vector<std::vector<int>> bones = truth;
   EXPECT_TRUE(
-      PlaceTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), &bones).empty());
+      JudgeTracksOffTheirFrame(scene.sequence, {}, BelowThePelvis(bones.size()), bones).empty());
   EXPECT_EQ(bones, truth);
   bones[0].push_back(scene.foot[0]);
   std::erase(bones[3], scene.foot[0]);
@@ -242,14 +245,14 @@ TEST(CalibratorClusteringStillLeg, TruthBonesStayAsTheyAre) {
   MarkerClusteringOptions no_rule;
   no_rule.off_frame_ratio = 0;
   EXPECT_TRUE(
-      PlaceTracksOffTheirFrame(scene.sequence, no_rule, BelowThePelvis(bones.size()), &bones)
+      JudgeTracksOffTheirFrame(scene.sequence, no_rule, BelowThePelvis(bones.size()), bones)
           .empty());
   EXPECT_EQ(bones, wrong);
   // No candidates: judged, left.
-  const std::vector<OffFramePlacement> placed = PlaceTracksOffTheirFrame(
-      scene.sequence, {}, std::vector<std::vector<int>>(bones.size()), &bones);
+  const std::vector<OffFrameTrack> placed = JudgeTracksOffTheirFrame(
+      scene.sequence, {}, std::vector<std::vector<int>>(bones.size()), bones);
   ASSERT_EQ(placed.size(), 1u);
-  EXPECT_EQ(placed[0].to_bone, -1);
+  EXPECT_EQ(placed[0].follows_bone, -1);
   EXPECT_EQ(bones, wrong);
 }
 

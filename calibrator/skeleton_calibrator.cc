@@ -192,6 +192,131 @@ double Median(std::vector<double> v) {
   return *nth;
 }
 
+// The bones of the tree that `bone` could hang from, the cheapest first, at most `count`.
+std::vector<int> CheapestParents(const GrownStructure& grown, int bone, size_t count) {
+  const int n = static_cast<int>(grown.cost.size());
+  std::vector<char> in_tree(n, 0);
+  if (grown.root >= 0) in_tree[grown.root] = 1;
+  for (const auto& j : grown.joints) in_tree[j.bone_b] = 1;
+  std::vector<std::pair<double, int>> by_cost;
+  for (int a = 0; a < n; ++a)
+    if (in_tree[a] && std::isfinite(grown.cost[a][bone]))
+      by_cost.push_back({grown.cost[a][bone], a});
+  std::sort(by_cost.begin(), by_cost.end());
+  std::vector<int> parents;
+  for (size_t i = 0; i < by_cost.size() && i < count; ++i) parents.push_back(by_cost[i].second);
+  return parents;
+}
+
+// A sequence with the tree's joint centres added as virtual markers, each on both its bones, so
+// that a bone of one or two markers still has a frame.
+struct WithJointMarkers {
+  LabelledSequence seq;
+  std::vector<std::vector<int>> bones;
+};
+
+WithJointMarkers AddJointMarkers(const LabelledSequence& seq,
+                                 const std::vector<std::vector<int>>& clustered,
+                                 const GrownStructure& grown) {
+  WithJointMarkers w{seq, clustered};
+  for (const auto& j : grown.joints) {
+    w.seq.positions.push_back(j.world);
+    w.bones[j.bone_a].push_back(w.seq.marker_count() - 1);
+    w.bones[j.bone_b].push_back(w.seq.marker_count() - 1);
+  }
+  return w;
+}
+
+// Each sample's distance from a joint centre fixed in the parent's frame, and per marker the
+// median of those distances (its radius) and their robust spread.
+class DistancesToJoint {
+ public:
+  DistancesToJoint(const LabelledSequence& seq, const std::vector<int>& markers,
+                   const BoneMotion& parent, const std::vector<int>& frames)
+      : seq_(seq), markers_(markers), parent_(parent), frames_(frames),
+        distance_(markers.size(), std::vector<double>(seq.frame_count, -1)),
+        radius_(markers.size(), 0), spread_(markers.size(), 0) {}
+
+  void Measure(const JointEstimate& j) {
+    for (size_t i = 0; i < markers_.size(); ++i) {
+      const int m = markers_[i];
+      std::vector<double> d;
+      for (int f : frames_)
+        if (seq_.present(m, f)) {
+          const Eigen::Vector3d centre = parent_.world_from_local[f] * j.centre_in_a;
+          distance_[i][f] = (centre - seq_.positions[m][f]).norm();
+          d.push_back(distance_[i][f]);
+        }
+      radius_[i] = Median(d);
+      for (double& x : d) x = std::abs(x - radius_[i]);
+      spread_[i] = 1.4826 * Median(d);
+    }
+  }
+
+  // RMS over the markers seen in frame f of their distance off their radius.
+  double Residual(int f) const {
+    double sq = 0;
+    int k = 0;
+    for (size_t i = 0; i < markers_.size(); ++i)
+      if (distance_[i][f] >= 0) {
+        sq += (distance_[i][f] - radius_[i]) * (distance_[i][f] - radius_[i]);
+        ++k;
+      }
+    return k ? std::sqrt(sq / k) : 0.0;
+  }
+
+  double Cost(const std::vector<int>& frames) const {
+    double sq = 0;
+    for (int f : frames) sq += Residual(f) * Residual(f);
+    return frames.empty() ? 0 : std::sqrt(sq / frames.size());
+  }
+
+  // The (track, frame) samples off their radius by more than `radius_m` or five robust spreads;
+  // `samples` counts every sample measured.
+  std::vector<std::pair<int, int>> Off(double radius_m, int* samples) const {
+    std::vector<std::pair<int, int>> off;
+    *samples = 0;
+    for (size_t i = 0; i < markers_.size(); ++i)
+      for (int f : frames_) {
+        if (distance_[i][f] < 0) continue;
+        ++*samples;
+        if (std::abs(distance_[i][f] - radius_[i]) > std::max(radius_m, 5 * spread_[i]))
+          off.push_back({markers_[i], f});
+      }
+    return off;
+  }
+
+ private:
+  const LabelledSequence& seq_;
+  const std::vector<int>& markers_;
+  const BoneMotion& parent_;
+  const std::vector<int>& frames_;
+  std::vector<std::vector<double>> distance_;
+  std::vector<double> radius_, spread_;
+};
+
+// The joint solved on `sample`, then twice more without the frames whose residual is above three
+// times the median; `sample` keeps the frames of the last solve.
+JointEstimate SolveTrimmed(const LabelledSequence& work, const BoneMotion& parent,
+                           const BoneMotion& child, const JointEstimationOptions& options,
+                           DistancesToJoint* distances, std::vector<int>* sample) {
+  JointEstimate j = SolveJoint(work, parent, child, *sample, options);
+  for (int pass = 0; pass < 2 && j.feasible; ++pass) {
+    distances->Measure(j);
+    std::vector<double> r;
+    for (int f : *sample) r.push_back(distances->Residual(f));
+    const double limit = 3 * Median(r);
+    std::vector<int> kept;
+    for (int f : *sample)
+      if (distances->Residual(f) <= limit) kept.push_back(f);
+    if (kept.size() < 30) break;
+    *sample = std::move(kept);
+    j = SolveJoint(work, parent, child, *sample, options, &j);
+  }
+  if (j.feasible) distances->Measure(j);
+  return j;
+}
+
 // A track that holds another marker's samples for a while (the labelling followed the left
 // elbow's track onto the right elbow for 44 frames of the studio's seed-3 gym, the right elbow's
 // onto the left one for 25 frames after the left arm's tracks ended in its upper-body gym) is far
@@ -209,94 +334,27 @@ int DropSamplesOffTheirJoint(const LabelledSequence& seq,
                              const GrownStructure& grown, int bone,
                              const JointEstimationOptions& options, double max_cost,
                              double radius_m, LabelledSequence* cleaned) {
-  const int n = static_cast<int>(clustered.size());
-  std::vector<char> in_tree(n, 0);
-  if (grown.root >= 0) in_tree[grown.root] = 1;
-  for (const auto& j : grown.joints) in_tree[j.bone_b] = 1;
-  std::vector<std::pair<double, int>> parents;
-  for (int a = 0; a < n; ++a)
-    if (in_tree[a] && std::isfinite(grown.cost[a][bone]))
-      parents.push_back({grown.cost[a][bone], a});
-  std::sort(parents.begin(), parents.end());
-  if (parents.size() > 3) parents.resize(3);
-  LabelledSequence work = seq;
-  std::vector<std::vector<int>> with_joints = clustered;
-  for (const auto& j : grown.joints) {
-    work.positions.push_back(j.world);
-    with_joints[j.bone_a].push_back(work.marker_count() - 1);
-    with_joints[j.bone_b].push_back(work.marker_count() - 1);
-  }
-  const BoneMotion child = EstimateBoneMotion(work, clustered[bone]);
-  const int frames = seq.frame_count;
-  for (const auto& [cost, a] : parents) {
-    const BoneMotion parent = EstimateBoneMotion(work, with_joints[a]);
+  const std::vector<int>& markers = clustered[bone];
+  const WithJointMarkers work = AddJointMarkers(seq, clustered, grown);
+  const BoneMotion child = EstimateBoneMotion(work.seq, markers);
+  for (int a : CheapestParents(grown, bone, 3)) {
+    const BoneMotion parent = EstimateBoneMotion(work.seq, work.bones[a]);
     if (!parent.rigid) continue;
     std::vector<int> usable;
-    for (int f = 0; f < frames; ++f) {
+    for (int f = 0; f < seq.frame_count; ++f) {
       bool seen = false;
-      for (int m : clustered[bone]) seen = seen || seq.present(m, f);
+      for (int m : markers) seen = seen || seq.present(m, f);
       if (seen && parent.valid[f]) usable.push_back(f);
     }
     if (usable.size() < 30) continue;
     std::vector<int> sample;
     const size_t want = std::min<size_t>(240, usable.size());
     for (size_t i = 0; i < want; ++i) sample.push_back(usable[i * usable.size() / want]);
-    // Each sample's distances to the joint against their median per marker.
-    std::vector<std::vector<double>> distance(clustered[bone].size(),
-                                              std::vector<double>(frames, -1));
-    std::vector<double> radius(clustered[bone].size(), 0), spread(clustered[bone].size(), 0);
-    auto measure = [&](const JointEstimate& j) {
-      for (size_t i = 0; i < clustered[bone].size(); ++i) {
-        const int m = clustered[bone][i];
-        std::vector<double> d;
-        for (int f : usable)
-          if (seq.present(m, f)) {
-            distance[i][f] =
-                (parent.world_from_local[f] * j.centre_in_a - seq.positions[m][f]).norm();
-            d.push_back(distance[i][f]);
-          }
-        radius[i] = Median(d);
-        for (double& x : d) x = std::abs(x - radius[i]);
-        spread[i] = 1.4826 * Median(d);
-      }
-    };
-    auto residual = [&](int f) {
-      double sq = 0;
-      int k = 0;
-      for (size_t i = 0; i < clustered[bone].size(); ++i)
-        if (distance[i][f] >= 0) {
-          sq += (distance[i][f] - radius[i]) * (distance[i][f] - radius[i]);
-          ++k;
-        }
-      return k ? std::sqrt(sq / k) : 0.0;
-    };
-    JointEstimate j = SolveJoint(work, parent, child, sample, options);
-    for (int pass = 0; pass < 2 && j.feasible; ++pass) {
-      measure(j);
-      std::vector<double> r;
-      for (int f : sample) r.push_back(residual(f));
-      const double limit = 3 * Median(r);
-      std::vector<int> kept;
-      for (int f : sample)
-        if (residual(f) <= limit) kept.push_back(f);
-      if (kept.size() < 30) break;
-      sample = std::move(kept);
-      j = SolveJoint(work, parent, child, sample, options, &j);
-    }
-    if (!j.feasible) continue;
-    measure(j);
-    double sq = 0;
-    for (int f : sample) sq += residual(f) * residual(f);
-    if (std::sqrt(sq / sample.size()) > max_cost) continue;
-    std::vector<std::pair<int, int>> off;  // (track, frame)
+    DistancesToJoint distances(seq, markers, parent, usable);
+    const JointEstimate j = SolveTrimmed(work.seq, parent, child, options, &distances, &sample);
+    if (!j.feasible || distances.Cost(sample) > max_cost) continue;
     int samples = 0;
-    for (size_t i = 0; i < clustered[bone].size(); ++i)
-      for (int f : usable) {
-        if (distance[i][f] < 0) continue;
-        ++samples;
-        if (std::abs(distance[i][f] - radius[i]) > std::max(radius_m, 5 * spread[i]))
-          off.push_back({clustered[bone][i], f});
-      }
+    const std::vector<std::pair<int, int>> off = distances.Off(radius_m, &samples);
     // A track that mostly follows its marker loses a few of its samples; a joint that fits only
     // once a large share of them is gone is no joint of this bone (the trimmed solve of a forearm
     // against the trunk fits a fifth of the frames).

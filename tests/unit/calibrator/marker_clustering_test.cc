@@ -18,7 +18,8 @@ namespace {
 // quarter radian, and a leg hung from the hip whose knee and ankle stay still: thigh, shank and
 // foot markers move as one body, swinging about the hip by `hip_rad` (two slow sinusoids). Every
 // marker wobbles 2 mm RMS at 0.3-2.5 Hz on its bone (the studio's soft tissue) plus 0.5 mm of
-// sensor noise. The studio's gym legs (seeds 2 and 6) swing that little: a foot marker keeps its
+// sensor noise. The studio's gym legs (seeds 2 and 6) move that little in the frames the
+// labelling's foot tracks hold (none of their leg's own exercise): a foot marker keeps its
 // distances to the pelvis's markers within 2.6-3.5 mm std, its own foot's within 2.8-3.2.
 struct StillLegScene {
   LabelledSequence sequence;

@@ -6,11 +6,14 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <iostream>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "calibrator/bone_motion.h"
 #include "calibrator/c3d_input.h"
@@ -641,6 +644,79 @@ INSTANTIATE_TEST_SUITE_P(
     UpperBody, CalibratorStudio,
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
+
+// The same bodies, seeds, wobble and noise on the gym motion made longer (StudioCase::seconds:
+// each joint group swings over the same range, 2.3, 3.6 and 5.4 times as slowly, so that more of
+// the wobble's cycles fall on each pose): does the calibration reach the goal when the motion
+// carries more information? A fixture of its own, so that the 20 s tests above do not run again
+// on every length. From the truth's trajectories (2026-12-15, BENCHMARKS.md): model joint RMS at
+// 20 / 40 / 60 / 90 s 5.8 / refused / 2.2 / 2.3 mm (Full41Seed1), 7.0 / 2.5 / 2.9 / 2.8 (Seed2),
+// 5.0 / 3.7 / 2.8 / 2.4 (Seed3), 5.7 / 34.1 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
+// (NoRightLegSeed6); worst length at 90 s 0.87, 1.41, 1.61, 1.00, 0.73 %: the shins, whose ankle
+// stays 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, where every
+// other joint keeps converging. At 40 s Seed1 is refused (the head and a two-marker bone join
+// nowhere on the 20 samples of the structure search) and NoLeftArmSeed5's right hip, swung mostly
+// about one axis, is taken for a hinge and moved 96 mm along it. From the clouds the pipeline
+// breaks down at 60 s (the labelling: see DISABLED_LongerMotionCloudsSkeleton's figures there).
+class CalibratorStudioLonger : public CalibratorStudio {};
+
+TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_LT(model_.joint_rms_m, 0.003) << "per frame " << accuracy_.joint_rms_m * 1000 << " mm";
+  EXPECT_LT(accuracy_.worst_length_error, 0.01);
+}
+
+// Not met (2026-12-15): at 60 s the labelling breaks up (Full41 bodies: 1654-1670 fragments, more
+// than the 1500 LabelMarkers keeps), no body gets the truth's tree with every marker on its bone:
+// Full41Seed1 and Seed2 unnamed (45 and 42 markers on a wrong bone), Seed3 named with 5 on a wrong
+// bone and model RMS 15.9 mm, NoLeftArmSeed5 38 and 132.7 mm, NoRightLegSeed6 refused (7 of 15
+// bones join it nowhere); 18-52 s each on the 2-core VM at load 5-6.
+TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionCloudsSkeleton) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  Print(gym.value(), c.value(), a);
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.003);
+  EXPECT_LT(a.worst_length_error, 0.01);
+  EXPECT_EQ(a.wrong_bone_markers, 0);
+}
+
+std::vector<StudioCase> LongerStudioCases(std::initializer_list<double> lengths) {
+  std::vector<StudioCase> cases;
+  for (double seconds : lengths)
+    for (StudioCase c : testing::kGymStudioCases) {
+      c.seconds = seconds;
+      cases.push_back(c);
+    }
+  return cases;
+}
+
+std::string LongerCaseName(const ::testing::TestParamInfo<StudioCase>& info) {
+  return std::string(info.param.name) + "At" +
+         std::to_string(static_cast<int>(info.param.seconds)) + "s";
+}
+
+INSTANTIATE_TEST_SUITE_P(GymLonger, CalibratorStudioLonger,
+                         ::testing::ValuesIn(LongerStudioCases({40, 60, 90})), LongerCaseName);
+
+// The joint-centre goal met: on the 90 s gym motion the model's joints are within 3 mm RMS of the
+// truth's on every body (2026-12-15: 2.30, 2.82, 2.45, 2.40, 2.22 mm), the tree and every
+// marker's bone right, from the truth's trajectories (3-4 s each). The lengths are not (the
+// shins, 0.7-1.6 %: DISABLED_LongerMotionJointsAndLengths).
+class CalibratorStudioNinetySeconds : public CalibratorStudio {};
+
+TEST_P(CalibratorStudioNinetySeconds, ModelJointCentresWithinThreeMillimetres) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_TRUE(accuracy_.same_tree);
+  EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
+  EXPECT_LT(model_.joint_rms_m, 0.003);
+}
+
+INSTANTIATE_TEST_SUITE_P(GymNinetySeconds, CalibratorStudioNinetySeconds,
+                         ::testing::ValuesIn(LongerStudioCases({90})), LongerCaseName);
 
 // Not met (2026-12-15): the tree and every marker's bone are right (was: refused, "1 of 10
 // bones join it nowhere"; before the partner merge 3 of 10), joint RMS 6.94 mm instead of 5:

@@ -16,6 +16,9 @@ struct StudioCase {
   uint64_t seed;
   const char* marker_set;
   double ghost_rate;
+  // Length of the gym motion (s), 0 = the scenario's 20 s; longer stretches its phases (slower
+  // swings over the same ranges, so more of the wobble's cycles per pose).
+  double seconds = 0;
 };
 
 inline sim::ScenarioOptions StudioOptions(const StudioCase& c) {
@@ -27,6 +30,7 @@ inline sim::ScenarioOptions StudioOptions(const StudioCase& c) {
   o.wobble_m = 0.002;
   o.occlusion = 0.2;
   o.ghost_rate = c.ghost_rate;
+  o.seconds = c.seconds;
   return o;
 }
 

@@ -6,6 +6,8 @@
 //    tracks and the calibration refuses the tree).
 //  - gym20s_trajectories: steps 2-5 (clustering, structure, joints, parameters, naming) from the
 //    truth's marker trajectories with the same gaps.
+//  - gym60s: the whole pipeline on the same motion stretched to 60 s (its phases three times
+//    as long): what a longer, more informative calibration motion costs.
 #include <benchmark/benchmark.h>
 
 #include "calibrator/skeleton_calibrator.h"
@@ -16,11 +18,11 @@ namespace {
 using mocap::calibrator::LabelledSequence;
 using mocap::calibrator::testing::GymSequence;
 
-GymSequence Gym20s() {
+GymSequence Gym(double seconds) {
   mocap::sim::ScenarioOptions options;
   options.name = "gym";
   options.seed = 1;
-  options.seconds = 20;
+  options.seconds = seconds;
   options.marker_set = "full41";
   options.occlusion = 0.2;
   auto gym = mocap::calibrator::testing::MakeStudioGym(options);
@@ -40,8 +42,8 @@ LabelledSequence Trajectories(const GymSequence& gym) {
   return s;
 }
 
-void BM_CalibrateSkeleton(benchmark::State& state) {
-  const GymSequence gym = Gym20s();
+void CalibrateSkeletonOn(double seconds, benchmark::State& state) {
+  const GymSequence gym = Gym(seconds);
   bool ok = false;
   for (auto _ : state) {
     auto result = mocap::calibrator::CalibrateSkeleton(gym.clouds, {});
@@ -52,11 +54,17 @@ void BM_CalibrateSkeleton(benchmark::State& state) {
   state.counters["frames"] = static_cast<double>(gym.clouds.frame_count());
   state.counters["ok"] = ok;
 }
+
+void BM_CalibrateSkeleton(benchmark::State& state) { CalibrateSkeletonOn(20, state); }
 BENCHMARK(BM_CalibrateSkeleton)->Name("BM_CalibrateSkeleton/gym20s")->Unit(benchmark::kSecond)
     ->Iterations(1)->UseRealTime();
 
+void BM_CalibrateSkeleton60s(benchmark::State& state) { CalibrateSkeletonOn(60, state); }
+BENCHMARK(BM_CalibrateSkeleton60s)->Name("BM_CalibrateSkeleton/gym60s")
+    ->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
 void BM_CalibrateTrajectories(benchmark::State& state) {
-  const GymSequence gym = Gym20s();
+  const GymSequence gym = Gym(20);
   const LabelledSequence trajectories = Trajectories(gym);
   bool ok = false;
   for (auto _ : state) {

@@ -704,7 +704,7 @@ INSTANTIATE_TEST_SUITE_P(GymLonger, CalibratorStudioLonger,
 
 // The joint-centre goal met: on the 90 s gym motion the model's joints are within 3 mm RMS of the
 // truth's on every body (2026-12-15: 2.30, 2.82, 2.45, 2.40, 2.22 mm), the tree and every
-// marker's bone right, from the truth's trajectories (3-4 s each). The lengths are not (the
+// marker's bone right, from the truth's trajectories (4-9 s each). The lengths are not (the
 // shins, 0.7-1.6 %: DISABLED_LongerMotionJointsAndLengths).
 class CalibratorStudioNinetySeconds : public CalibratorStudio {};
 

@@ -654,9 +654,9 @@ INSTANTIATE_TEST_SUITE_P(
 // 5.0 / 3.7 / 2.8 / 2.4 (Seed3), 5.7 / 34.1 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
 // (NoRightLegSeed6); worst length at 90 s 0.87, 1.41, 1.61, 1.00, 0.73 %: the shins, whose ankle
 // stays 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, where every
-// other joint keeps converging. At 40 s Seed1 is refused (the head and a two-marker bone join
-// nowhere on the 20 samples of the structure search) and NoLeftArmSeed5's right hip, swung mostly
-// about one axis, is taken for a hinge and moved 96 mm along it. From the clouds the pipeline
+// other joint keeps converging. At 40 s Seed1 is refused (the right leg clustered as RKNE with
+// RSHN and RANK with the foot's three: those two bones join nowhere) and NoLeftArmSeed5's right
+// hip, swung mostly about one axis, is taken for a hinge and moved 96 mm along it. From the clouds the pipeline
 // breaks down at 60 s (the labelling: see DISABLED_LongerMotionCloudsSkeleton's figures there).
 class CalibratorStudioLonger : public CalibratorStudio {};
 

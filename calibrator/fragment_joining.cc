@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <utility>
 
 #include "calibrator/pair_stats.h"
 
@@ -31,6 +32,15 @@ struct Interval {
   int first, last;
 };
 
+// A track's member fragments by first frame, to find the one holding a frame without a scan over
+// all members (a long take's tracks are joined from many).
+struct SpanIndex {
+  bool stale = true;
+  // By first frame: the fragment's first and last frames, the greatest last frame up to it, and
+  // its place in the track's member list (the earliest placed wins where spans overlap).
+  std::vector<int> first, last, last_so_far, place;
+};
+
 // The joined tracks during pass 2.
 class TrackJoiner {
  public:
@@ -46,6 +56,7 @@ class TrackJoiner {
       members_[i] = {i};
       intervals_[i] = {{fragments_[i].start, fragments_[i].end()}};
     }
+    span_index_.resize(k);
     AccumulateStats();
   }
 
@@ -64,6 +75,8 @@ class TrackJoiner {
     return stats_[static_cast<size_t>(a) * fragments_.size() + b];
   }
   void AccumulateStats();
+  // Keeps b in a's partners_ (and a in b's) while they share enough frames.
+  void UpdatePartners(int a, int b);
   bool Disjoint(int a, int b) const;
   // Rigid partners that agree and disagree on a and b being one marker.
   Evidence Agreement(int a, int b) const;
@@ -136,6 +149,13 @@ class TrackJoiner {
   // Fragments seen in each frame, and the track each fragment belongs to.
   std::vector<std::vector<int>> at_frame_;
   std::vector<int> owner_;
+  // For each live track, the live tracks it shares at least min_overlap_frames with, ascending:
+  // the only ones Agreement can count, so that a pair costs the partners it has, not all tracks
+  // (the number of fragments grows with the take).
+  std::vector<std::vector<int>> partners_;
+  // One per track, rebuilt on PositionAt's first use after the track's fragments changed.
+  mutable std::vector<SpanIndex> span_index_;
+  const SpanIndex& Spans(int track) const;
 };
 
 void TrackJoiner::AccumulateStats() {
@@ -158,8 +178,24 @@ void TrackJoiner::AccumulateStats() {
     }
   }
   const int k = static_cast<int>(fragments_.size());
+  partners_.assign(k, {});
   for (int a = 0; a < k; ++a)
-    for (int b = a + 1; b < k; ++b) S(b, a) = S(a, b);
+    for (int b = a + 1; b < k; ++b) {
+      S(b, a) = S(a, b);
+      UpdatePartners(a, b);
+    }
+}
+
+void TrackJoiner::UpdatePartners(int a, int b) {
+  if (a == b) return;
+  const bool partners = S(a, b).n >= o_.min_overlap_frames;
+  for (auto [of, other] : {std::pair{a, b}, std::pair{b, a}}) {
+    std::vector<int>& list = partners_[of];
+    const auto it = std::lower_bound(list.begin(), list.end(), other);
+    const bool listed = it != list.end() && *it == other;
+    if (partners && !listed) list.insert(it, other);
+    if (!partners && listed) list.erase(it);
+  }
 }
 
 bool TrackJoiner::Disjoint(int a, int b) const {
@@ -175,11 +211,20 @@ Evidence TrackJoiner::Agreement(int a, int b) const {
   // Only partners rigid with both fragments are evidence. A partner rigid with one fragment only
   // is none: over a short fragment, markers across a joint that happened to move little look
   // rigid; and a fragment of another bone gets no support from a's partners anyway.
-  for (int r = 0; r < static_cast<int>(fragments_.size()); ++r) {
-    if (!alive_[r] || r == a || r == b) continue;
+  // Partners of both, ascending (as over all tracks, so the sums come out the same).
+  const std::vector<int>& pa = partners_[a];
+  const std::vector<int>& pb = partners_[b];
+  for (auto ia = pa.begin(), ib = pb.begin(); ia != pa.end() && ib != pb.end();) {
+    if (*ia != *ib) {
+      ++(*ia < *ib ? ia : ib);
+      continue;
+    }
+    const int r = *ia;
+    ++ia;
+    ++ib;
+    if (r == a || r == b) continue;
     const PairStats& sa = S(a, r);
     const PairStats& sb = S(b, r);
-    if (sa.n < o_.min_overlap_frames || sb.n < o_.min_overlap_frames) continue;
     const double da = sa.stddev(), db = sb.stddev();
     if (da < rigid && db < rigid) {
       // Agreement within the noise of these two distances; a clear disagreement only when the
@@ -215,10 +260,15 @@ void TrackJoiner::Merge(int into, int from) {
   for (int r = 0; r < k; ++r) {
     S(into, r).Add(S(from, r));
     S(r, into) = S(into, r);
+    if (alive_[r] && r != from) UpdatePartners(into, r);
   }
+  for (int r : partners_[from]) std::erase(partners_[r], from);
+  partners_[from].clear();
   for (int m : members_[from]) owner_[m] = into;
   members_[into].insert(members_[into].end(), members_[from].begin(), members_[from].end());
   intervals_[into].insert(intervals_[into].end(), intervals_[from].begin(), intervals_[from].end());
+  span_index_[into].stale = true;
+  span_index_[from] = SpanIndex{};
   alive_[from] = 0;
 }
 
@@ -240,8 +290,10 @@ void TrackJoiner::DropSample(int m, int f) {
     PairStats& s = S(owner_[m], owner_[i]);
     s.Remove(d);
     S(owner_[i], owner_[m]) = s;
+    UpdatePartners(owner_[m], owner_[i]);
   }
   here.erase(std::find(here.begin(), here.end(), m));
+  span_index_[owner_[m]].stale = true;
   fr.positions[f - fr.start] = MissingPoint();
   // A fragment starts and ends with a seen sample (FirstPosition, LastPosition).
   while (!fr.positions.empty() && !IsPresent(fr.positions.front())) {
@@ -286,6 +338,7 @@ void TrackJoiner::DropSharedSamples(int a, int b, const Evidence& e) {
     std::erase_if(members_[t], [&](int m) { return fragments_[m].positions.empty(); });
     intervals_[t].clear();
     for (int m : members_[t]) intervals_[t].push_back({fragments_[m].start, fragments_[m].end()});
+    span_index_[t].stale = true;
   }
 }
 
@@ -415,10 +468,19 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   };
   std::vector<Join> candidates;
   const int k = static_cast<int>(fragments_.size());
+  // Tracks with a partner in common with a: without one a pair has no support, and over a long
+  // take most pairs are far apart in time.
+  const bool need_partner = min_support >= 1;
+  std::vector<char> near(k, 0);
+  auto mark_near = [&](int a, char v) {
+    for (int r : partners_[a])
+      for (int b : partners_[r]) near[b] = v;
+  };
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
+    mark_near(a, 1);
     for (int b = a + 1; b < k; ++b) {
-      if (!alive_[b]) continue;
+      if (!alive_[b] || (need_partner && !near[b])) continue;
       // A few shared frames are a ghost the tracker followed before (or after) the marker;
       // well-supported joins may drop it.
       const int shared = Disjoint(a, b) ? 0 : SharedSpan(a, b);
@@ -428,6 +490,7 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
       if (RigidJoinAcceptable(a, b, e, min_support))
         candidates.push_back({e.support, e.error + o_.range_weight_m * e.range_disagreement(), a, b});
     }
+    mark_near(a, 0);
   }
   // Best agreement first: with symmetric marker placements a wrong join can have as many
   // supporting partners as the right one, but not as small a disagreement.
@@ -478,12 +541,42 @@ int TrackJoiner::RigidityRound(int min_support, int* joins) {
   return made;
 }
 
-Eigen::Vector3d TrackJoiner::PositionAt(int track, int f) const {
-  for (int m : members_[track]) {
-    const Fragment& fr = fragments_[m];
-    if (f >= fr.start && f <= fr.end()) return fr.positions[f - fr.start];
+const SpanIndex& TrackJoiner::Spans(int track) const {
+  SpanIndex& s = span_index_[track];
+  if (!s.stale) return s;
+  const std::vector<int>& members = members_[track];
+  std::vector<int> order(members.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+    return fragments_[members[x]].start < fragments_[members[y]].start;
+  });
+  s.first.clear();
+  s.last.clear();
+  s.last_so_far.clear();
+  s.place.clear();
+  for (int i : order) {
+    const Fragment& fr = fragments_[members[i]];
+    s.first.push_back(fr.start);
+    s.last.push_back(fr.end());
+    s.last_so_far.push_back(s.last_so_far.empty() ? fr.end()
+                                                  : std::max(s.last_so_far.back(), fr.end()));
+    s.place.push_back(i);
   }
-  return MissingPoint();
+  s.stale = false;
+  return s;
+}
+
+Eigen::Vector3d TrackJoiner::PositionAt(int track, int f) const {
+  const SpanIndex& s = Spans(track);
+  // Of the fragments starting by f, those from the last back while one of them reaches f.
+  int best = -1;
+  for (int i = static_cast<int>(std::upper_bound(s.first.begin(), s.first.end(), f) -
+                                s.first.begin()) - 1;
+       i >= 0 && s.last_so_far[i] >= f; --i)
+    if (s.last[i] >= f && (best < 0 || s.place[i] < best)) best = s.place[i];
+  if (best < 0) return MissingPoint();
+  const Fragment& fr = fragments_[members_[track][best]];
+  return fr.positions[f - fr.start];
 }
 
 int TrackJoiner::First(int track) const {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <map>
 
 #include "calibrator/pair_stats.h"
 
@@ -13,8 +14,10 @@ namespace {
 
 // What the other tracks say about two tracks being one marker.
 struct Evidence {
-  // Rigid partners of both that agree, and that clearly disagree.
-  int support = 0, contradict = 0;
+  // Rigid partners of both that agree, and that clearly disagree; of those, the ones clearly
+  // rigid with both (a distance std under half the threshold): a partner across a joint that
+  // moved little over a short fragment looks rigid, at the distance of that fragment's pose.
+  int support = 0, contradict = 0, firm_contradict = 0;
   // Mean |difference of mean distances| over the supporting partners, metres.
   double error = 0;
   // Other well-known relations compared, and those whose distances in one track fall outside the
@@ -90,7 +93,6 @@ class TrackJoiner {
   void DropSharedSamples(int a, int b, const Evidence& e);
   // Removes fragment m's sample in frame f from the statistics and the fragment.
   void DropSample(int m, int f);
-  Eigen::Vector3d FirstPosition(int track) const;
   // Position of `track` in frame f, MissingPoint() when it was not seen.
   Eigen::Vector3d PositionAt(int track, int f) const;
   int First(int track) const;
@@ -118,12 +120,19 @@ class TrackJoiner {
                                const std::vector<Eigen::Vector3d>& pb) const;
   // `track` and the tracks rigid with it and with each other (a bone's markers), at most 6.
   std::vector<int> RigidGroup(int track) const;
-  Eigen::Vector3d LastPosition(int track) const;
-  // How far `b`'s first position is from `a`'s last one relative to the markers seen near `a` in
-  // both frames (median over the nearest three), metres; the plain distance when there are none.
-  // A limb that swings fast carries its neighbours along, so across a short gap the relative
-  // displacement stays small while the absolute one does not.
-  double RelativeDisplacement(int a, int b) const;
+  // How far `b`'s position in frame fb is from `a`'s in frame fa (both seen) relative to the
+  // markers seen near `a` in both frames (median over the nearest three), metres; the plain
+  // distance when there are none. A limb that swings fast carries its neighbours along, so across
+  // a short gap the relative displacement stays small while the absolute one does not.
+  double RelativeDisplacement(int a, int fa, int b, int fb) const;
+  // Where `b` could continue `a` (ContinuityRound): after a's end, or inside one of a's gaps.
+  struct Continuation {
+    // a's last frame seen before b starts; a's first frame seen after b ends, -1 when none.
+    int entry = -1, exit = -1;
+  };
+  // Whether b's whole span lies after a's last frame or inside one gap of a (no interval of a
+  // meets it), with a seen before it; then `c` receives the frames.
+  bool ContinuesInto(int a, int b, Continuation* c) const;
 
   const MarkerLabellingOptions& o_;
   std::vector<Fragment> fragments_;
@@ -193,6 +202,7 @@ Evidence TrackJoiner::Agreement(int a, int b) const {
         e.error += diff;
       } else if (diff > 2 * tolerance) {
         ++e.contradict;
+        e.firm_contradict += std::max(da, db) < 0.5 * rigid;
       }
       continue;
     }
@@ -243,7 +253,7 @@ void TrackJoiner::DropSample(int m, int f) {
   }
   here.erase(std::find(here.begin(), here.end(), m));
   fr.positions[f - fr.start] = MissingPoint();
-  // A fragment starts and ends with a seen sample (FirstPosition, LastPosition).
+  // A fragment starts and ends with a seen sample (the intervals, ContinuityRound).
   while (!fr.positions.empty() && !IsPresent(fr.positions.front())) {
     fr.positions.erase(fr.positions.begin());
     ++fr.start;
@@ -795,23 +805,8 @@ int TrackJoiner::GroupRound(int* joins) {
   return made;
 }
 
-Eigen::Vector3d TrackJoiner::FirstPosition(int track) const {
-  int best = -1;
-  for (int m : members_[track])
-    if (best < 0 || fragments_[m].start < fragments_[best].start) best = m;
-  return fragments_[best].positions.front();
-}
-
-Eigen::Vector3d TrackJoiner::LastPosition(int track) const {
-  int best = -1;
-  for (int m : members_[track])
-    if (best < 0 || fragments_[m].end() > fragments_[best].end()) best = m;
-  return fragments_[best].positions.back();
-}
-
-double TrackJoiner::RelativeDisplacement(int a, int b) const {
-  const int fa = Last(a), fb = First(b);
-  const Eigen::Vector3d pa = LastPosition(a), pb = FirstPosition(b);
+double TrackJoiner::RelativeDisplacement(int a, int fa, int b, int fb) const {
+  const Eigen::Vector3d pa = PositionAt(a, fa), pb = PositionAt(b, fb);
   constexpr int kReferences = 3;
   std::pair<double, double> nearest[kReferences];  // (distance to pa, relative displacement)
   int found = 0;
@@ -836,22 +831,25 @@ double TrackJoiner::RelativeDisplacement(int a, int b) const {
   return d[found / 2];
 }
 
+bool TrackJoiner::ContinuesInto(int a, int b, Continuation* c) const {
+  const int first_b = First(b), last_b = Last(b);
+  *c = Continuation{};
+  for (const Interval& i : intervals_[a]) {
+    if (i.first <= last_b && first_b <= i.last) return false;
+    if (i.last < first_b) c->entry = std::max(c->entry, i.last);
+    if (i.first > last_b && (c->exit < 0 || i.first < c->exit)) c->exit = i.first;
+  }
+  return c->entry >= 0;
+}
+
 int TrackJoiner::ContinuityRound(int* joins) {
   const int k = static_cast<int>(fragments_.size());
-  auto first = [&](int t) {
-    int v = frame_count_;
-    for (const Interval& i : intervals_[t]) v = std::min(v, i.first);
-    return v;
-  };
-  auto last = [&](int t) {
-    int v = -1;
-    for (const Interval& i : intervals_[t]) v = std::max(v, i.last);
-    return v;
-  };
-  // Per fragment, the best and runner-up continuation on each side: a score is the distance over
-  // the gate for one continuing the other; lower is better, >= 1 impossible.
+  // Per end of a seen run (a track and the frame it ends or starts in), the best and runner-up
+  // track across the gap: a score is the distance over the gate for one continuing the other;
+  // lower is better, >= 1 impossible.
+  constexpr double kNone = std::numeric_limits<double>::infinity();
   struct Choice {
-    double best = 1.0, second = 1.0;
+    double best = kNone, second = kNone;
     int who = -1;
     void Offer(double score, int candidate) {
       if (score < best) {
@@ -862,37 +860,103 @@ int TrackJoiner::ContinuityRound(int* joins) {
         second = std::min(second, score);
       }
     }
-    bool Clear() const { return second >= 2 * best; }
+    // Clearly better than any rival, and than the gate itself (score 1) where `by_gate`.
+    bool Clear(bool by_gate) const {
+      return std::min(second, by_gate ? 1.0 : kNone) >= 2 * best;
+    }
   };
-  std::vector<Choice> next(k), prev(k);
+  using End = std::pair<int, int>;  // (track, frame)
+  std::map<End, Choice> ends, starts;
+  // The same, offered by every track that could continue there, whatever its rigid partners say.
+  std::map<End, Choice> any_ends, any_starts;
+  // A link from x's run that ends at frame fx to y's run that starts at fy.
+  struct Link {
+    int x, fx, y, fy;
+  };
+  struct Candidate {
+    int a, b;
+    std::vector<Link> links;
+    bool into_gap;  // b lies inside a gap of a
+  };
+  std::vector<Candidate> candidates;
   const int max_gap = static_cast<int>(o_.max_continuity_gap_s * rate_hz_);
+  auto score_of = [&](const Link& l) {
+    const double gate = o_.gate_m + o_.max_speed_m_s * (l.fy - l.fx) / rate_hz_;
+    return RelativeDisplacement(l.x, l.fx, l.y, l.fy) / gate;
+  };
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
-    const int end_a = last(a);
     for (int b = 0; b < k; ++b) {
-      if (!alive_[b] || b == a) continue;
-      const int gap = first(b) - end_a;
-      if (gap <= 0 || gap > max_gap || !Disjoint(a, b)) continue;
-      const double gate = o_.gate_m + o_.max_speed_m_s * gap / rate_hz_;
-      const double score = RelativeDisplacement(a, b) / gate;
-      if (score >= 1.0) continue;
+      Continuation c;
+      if (!alive_[b] || b == a || !ContinuesInto(a, b, &c)) continue;
+      // After a's end b continues a; inside a gap of a (a marker alone on its bone, whose
+      // pieces while the bone turned have no rigid partner to be joined by) b must continue a
+      // at either end of the gap that is short enough, and at one at least.
+      std::vector<Link> links;
+      bool possible = true;
+      const Link in{a, c.entry, b, First(b)}, out{b, Last(b), a, c.exit};
+      for (const Link& l : {in, out}) {
+        if (l.fx < 0 || l.fy < 0 || l.fy - l.fx > max_gap) continue;
+        const double score = score_of(l);
+        if (score >= 1.0) possible = false;
+        links.push_back(l);
+      }
+      if (!possible || links.empty()) continue;
+      for (const Link& l : links) {
+        const double score = score_of(l);
+        any_ends[{l.x, l.fx}].Offer(score, l.y);
+        any_starts[{l.y, l.fy}].Offer(score, l.x);
+      }
       const Evidence e = Agreement(a, b);
-      if (e.contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||
+      // Continuity is evidence of its own: only a partner clearly rigid with both speaks
+      // against it (the finger's turning piece in a gap of its track: a forearm marker seen
+      // with it for 26 frames, 5.6 mm std, 18 mm nearer than to the track).
+      if (e.firm_contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||
           Mirrored(a, b, e))
         continue;
-      next[a].Offer(score, b);
-      prev[b].Offer(score, a);
+      for (const Link& l : links) {
+        const double score = score_of(l);
+        ends[{l.x, l.fx}].Offer(score, l.y);
+        starts[{l.y, l.fy}].Offer(score, l.x);
+      }
+      candidates.push_back({a, b, std::move(links), c.exit >= 0});
     }
   }
+  // A piece inside a gap of a track has only continuity for it, and a close neighbour's piece in
+  // the same gap continues the track nearly as well (random seed 6: markers 20-45 mm apart). So
+  // each end of the piece linked to the track must prefer the track clearly over every track
+  // that could continue it there, rejected by the rigid partners or not (the neighbour's own
+  // short piece), and an end not linked must have no continuation at all (the neighbour's track
+  // coming back just after the piece).
+  auto clear_of_rivals = [&](const Candidate& j) {
+    bool linked_start = false, linked_end = false;
+    for (const Link& l : j.links) {
+      linked_start |= l.y == j.b;
+      linked_end |= l.x == j.b;
+      const Choice& piece = l.y == j.b ? any_starts[{l.y, l.fy}] : any_ends[{l.x, l.fx}];
+      if (piece.who != j.a || !piece.Clear(false)) return false;
+    }
+    if (!linked_start && any_starts[{j.b, First(j.b)}].who >= 0) return false;
+    if (!linked_end && any_ends[{j.b, Last(j.b)}].who >= 0) return false;
+    return true;
+  };
   int made = 0;
   std::vector<char> touched(k, 0);
-  for (int a = 0; a < k; ++a) {
-    const int b = next[a].who;
-    if (b < 0 || prev[b].who != a || touched[a] || touched[b]) continue;
-    // Unambiguous: the runner-up on either side is clearly worse.
-    if (!next[a].Clear() || !prev[b].Clear()) continue;
-    touched[a] = touched[b] = 1;
-    Merge(a, b);
+  for (const Candidate& j : candidates) {
+    if (touched[j.a] || touched[j.b]) continue;
+    // Unambiguous: each link is the best on both of its sides, the runner-up clearly worse;
+    // one link must also be well within the gate, two that agree (a piece that continues its
+    // track into a gap and out of it again) need only be within it.
+    const bool by_gate = j.links.size() < 2;
+    const bool clear = std::all_of(j.links.begin(), j.links.end(), [&](const Link& l) {
+      const Choice& from = ends[{l.x, l.fx}];
+      const Choice& to = starts[{l.y, l.fy}];
+      return from.who == l.y && to.who == l.x && from.Clear(by_gate) && to.Clear(by_gate);
+    });
+    if (!clear) continue;
+    if (j.into_gap && !clear_of_rivals(j)) continue;
+    touched[j.a] = touched[j.b] = 1;
+    Merge(j.a, j.b);
     ++made;
   }
   *joins += made;

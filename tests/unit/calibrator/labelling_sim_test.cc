@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <random>
 #include <set>
@@ -207,6 +208,101 @@ TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
   ASSERT_GE(x_track, 0);
   EXPECT_TRUE(labelled.present(x_track, 700) &&
               (labelled.positions[x_track][700] - truth[2][700]).norm() < 1e-12);
+}
+
+// A forearm of three markers and a hand of one (H) on a wrist 0.25 m along it. `hand_turn` and
+// `neighbour_swing` give, per frame, the wrist's turn (rad, about the vertical) for H and for
+// a marker N 25 mm above H's place on a part of its own; the markers' positions, noisy.
+std::vector<std::vector<Eigen::Vector3d>> WristScene(
+    int frames, const std::function<double(int)>& hand_turn,
+    const std::function<double(int)>& neighbour_swing) {
+  const std::vector<Eigen::Vector3d> forearm = {{0.12, 0.08, 0}, {0.18, -0.05, 0.01},
+                                                {0.22, 0.04, 0.02}};
+  const Eigen::Vector3d wrist(0.25, 0, 0), hand(0.08, 0, 0), neighbour(0.08, 0, 0.025);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0, 0.0005);
+  auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  auto turned = [](double angle, const Eigen::Vector3d& v) {
+    return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * v;
+  };
+  std::vector<std::vector<Eigen::Vector3d>> truth(5, std::vector<Eigen::Vector3d>(frames));
+  for (int f = 0; f < frames; ++f) {
+    const Eigen::Isometry3d body = TurningBody(f);
+    for (int m = 0; m < 3; ++m) truth[m][f] = body * forearm[m] + jitter();
+    truth[3][f] = body * (wrist + turned(hand_turn(f), hand)) + jitter();
+    truth[4][f] = body * (wrist + turned(neighbour_swing(f), neighbour)) + jitter();
+  }
+  return truth;
+}
+
+// H is seen in frames 0-499 and 680-1199, rigid with the forearm, and in 520-660 while the wrist
+// turns (0.5 rad either way): that piece has no rigid partner, and it lies in a gap of H's track
+// (the other two pieces are joined by the forearm). It continues the track into the gap and out
+// of it again, and nothing else could continue it: H is one track.
+TEST(CalibratorFragmentJoining, ALoneMarkersTurningPieceInItsTracksGapIsJoined) {
+  constexpr int kFrames = 1200;
+  const auto truth = WristScene(
+      kFrames,
+      [](int f) { return f >= 505 && f < 675 ? 0.5 * std::sin(2 * M_PI * (f - 505) / 170) : 0; },
+      [](int) { return 0.0; });
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  std::vector<Fragment> fragments;
+  for (int m = 0; m < 3; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
+  for (auto [first, last] : {std::pair{0, 499}, {520, 660}, {680, kFrames - 1}})
+    fragments.push_back(fragment(3, first, last));
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  EXPECT_EQ(labelled.marker_count(), 4);
+  int hand_track = -1;
+  for (int t = 0; t < labelled.marker_count(); ++t)
+    if (labelled.present(t, 0) && (labelled.positions[t][0] - truth[3][0]).norm() < 1e-12)
+      hand_track = t;
+  ASSERT_GE(hand_track, 0);
+  for (int f : {520, 600, 660, 680})
+    EXPECT_TRUE(labelled.present(hand_track, f) &&
+                (labelled.positions[hand_track][f] - truth[3][f]).norm() < 1e-12)
+        << "frame " << f;
+}
+
+// H, rigid with the forearm, is lost in frames 490-900. N, 25 mm from it on a part that swings
+// on its own, is first seen in 495-600, in H's gap and as near H's last position as a turning
+// piece of H would be, then from 610 on. Only continuity speaks for either join of that piece,
+// and it continues N's later track as well: it is N's, and H's gap stays empty.
+TEST(CalibratorFragmentJoining, ANeighboursPieceInATracksGapIsNotJoinedToIt) {
+  constexpr int kFrames = 1200;
+  const auto truth = WristScene(kFrames, [](int) { return 0.0; },
+                                [](int f) { return 0.6 * std::sin(2 * M_PI * (f - 495) / 100); });
+  auto fragment = [&](int marker, int first, int last) {
+    Fragment fr{first, {}};
+    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+    return fr;
+  };
+  std::vector<Fragment> fragments;
+  for (int m = 0; m < 3; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
+  fragments.push_back(fragment(3, 0, 489));
+  fragments.push_back(fragment(3, 901, kFrames - 1));
+  fragments.push_back(fragment(4, 495, 600));
+  fragments.push_back(fragment(4, 610, kFrames - 1));
+  MarkerLabellingSummary summary;
+  const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
+  EXPECT_EQ(labelled.marker_count(), 5);
+  int hand_track = -1, neighbour_track = -1;
+  for (int t = 0; t < labelled.marker_count(); ++t) {
+    if (labelled.present(t, 0) && (labelled.positions[t][0] - truth[3][0]).norm() < 1e-12)
+      hand_track = t;
+    if (labelled.present(t, 495) && (labelled.positions[t][495] - truth[4][495]).norm() < 1e-12)
+      neighbour_track = t;
+  }
+  ASSERT_GE(hand_track, 0);
+  ASSERT_GE(neighbour_track, 0);
+  EXPECT_TRUE(labelled.present(hand_track, 1000));
+  for (int f : {495, 550, 600}) EXPECT_FALSE(labelled.present(hand_track, f)) << "frame " << f;
+  EXPECT_TRUE(labelled.present(neighbour_track, 700) &&
+              (labelled.positions[neighbour_track][700] - truth[4][700]).norm() < 1e-12);
 }
 
 struct LabellingScore {

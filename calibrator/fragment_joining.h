@@ -18,7 +18,10 @@
 //    shape with a symmetry allows, the one that kept its place relative to the nearest rigid
 //    group seen on both sides of the gap, else the one the ranges clearly prefer, else none;
 //  - continuity: the unambiguous nearest reappearance of a track that ended, within a limb's
-//    speed, when nothing contradicts it.
+//    speed, when nothing contradicts it; and a piece inside a gap of a track (a marker alone on
+//    its bone, seen while the bone turned) that continues it at the gap's ends, when no other
+//    track could continue the piece there, whatever its rigid partners say (a close neighbour's
+//    piece).
 // Handedness is read only from tetrahedra clearly thicker than the noise: four markers nearly in
 // a plane have none.
 #pragma once

@@ -30,6 +30,47 @@ struct Evidence {
   double range_disagreement() const { return ranges ? double(range_contradict) / ranges : 0; }
 };
 
+// Per end of a seen run (a track and the frame it ends or starts in), the best and runner-up
+// track across the gap (ContinuityRound): a score is the distance over the gate for one
+// continuing the other; lower is better, >= 1 impossible.
+constexpr double kNoContinuation = std::numeric_limits<double>::infinity();
+struct ContinuityChoice {
+  double best = kNoContinuation, second = kNoContinuation;
+  int who = -1;
+  void Offer(double score, int candidate) {
+    if (score < best) {
+      second = best;
+      best = score;
+      who = candidate;
+    } else {
+      second = std::min(second, score);
+    }
+  }
+  // Clearly better than any rival, and than the gate itself (score 1) where `by_gate`.
+  bool Clear(bool by_gate) const {
+    return std::min(second, by_gate ? 1.0 : kNoContinuation) >= 2 * best;
+  }
+};
+
+// A link from x's run that ends at frame fx to y's run that starts at fy.
+struct ContinuityLink {
+  int x, fx, y, fy;
+};
+
+// b continuing a: after a's end, or inside a gap of a.
+struct ContinuityCandidate {
+  int a, b;
+  std::vector<ContinuityLink> links;
+  bool into_gap;  // b lies inside a gap of a
+};
+
+struct ContinuityOffers {
+  using End = std::pair<int, int>;  // (track, frame)
+  std::map<End, ContinuityChoice> ends, starts;
+  // The same, offered by every track that could continue there, whatever its rigid partners say.
+  std::map<End, ContinuityChoice> any_ends, any_starts;
+};
+
 struct Interval {
   int first, last;
 };
@@ -133,6 +174,12 @@ class TrackJoiner {
   // Whether b's whole span lies after a's last frame or inside one gap of a (no interval of a
   // meets it), with a seen before it; then `c` receives the frames.
   bool ContinuesInto(int a, int b, Continuation* c) const;
+  // Every track continuing another within the gate that nothing contradicts; `offers` receives
+  // each link's score at its two ends.
+  std::vector<ContinuityCandidate> ContinuityCandidates(ContinuityOffers* offers) const;
+  // Whether each of the candidate's links is the best on both of its sides, the runner-up
+  // clearly worse, and, for a piece inside a gap, against every track that could continue it.
+  bool Unambiguous(const ContinuityCandidate& j, ContinuityOffers* offers) const;
 
   const MarkerLabellingOptions& o_;
   std::vector<Fragment> fragments_;
@@ -842,48 +889,15 @@ bool TrackJoiner::ContinuesInto(int a, int b, Continuation* c) const {
   return c->entry >= 0;
 }
 
-int TrackJoiner::ContinuityRound(int* joins) {
+std::vector<ContinuityCandidate> TrackJoiner::ContinuityCandidates(
+    ContinuityOffers* offers) const {
   const int k = static_cast<int>(fragments_.size());
-  // Per end of a seen run (a track and the frame it ends or starts in), the best and runner-up
-  // track across the gap: a score is the distance over the gate for one continuing the other;
-  // lower is better, >= 1 impossible.
-  constexpr double kNone = std::numeric_limits<double>::infinity();
-  struct Choice {
-    double best = kNone, second = kNone;
-    int who = -1;
-    void Offer(double score, int candidate) {
-      if (score < best) {
-        second = best;
-        best = score;
-        who = candidate;
-      } else {
-        second = std::min(second, score);
-      }
-    }
-    // Clearly better than any rival, and than the gate itself (score 1) where `by_gate`.
-    bool Clear(bool by_gate) const {
-      return std::min(second, by_gate ? 1.0 : kNone) >= 2 * best;
-    }
-  };
-  using End = std::pair<int, int>;  // (track, frame)
-  std::map<End, Choice> ends, starts;
-  // The same, offered by every track that could continue there, whatever its rigid partners say.
-  std::map<End, Choice> any_ends, any_starts;
-  // A link from x's run that ends at frame fx to y's run that starts at fy.
-  struct Link {
-    int x, fx, y, fy;
-  };
-  struct Candidate {
-    int a, b;
-    std::vector<Link> links;
-    bool into_gap;  // b lies inside a gap of a
-  };
-  std::vector<Candidate> candidates;
   const int max_gap = static_cast<int>(o_.max_continuity_gap_s * rate_hz_);
-  auto score_of = [&](const Link& l) {
+  auto score_of = [&](const ContinuityLink& l) {
     const double gate = o_.gate_m + o_.max_speed_m_s * (l.fy - l.fx) / rate_hz_;
     return RelativeDisplacement(l.x, l.fx, l.y, l.fy) / gate;
   };
+  std::vector<ContinuityCandidate> candidates;
   for (int a = 0; a < k; ++a) {
     if (!alive_[a]) continue;
     for (int b = 0; b < k; ++b) {
@@ -892,20 +906,18 @@ int TrackJoiner::ContinuityRound(int* joins) {
       // After a's end b continues a; inside a gap of a (a marker alone on its bone, whose
       // pieces while the bone turned have no rigid partner to be joined by) b must continue a
       // at either end of the gap that is short enough, and at one at least.
-      std::vector<Link> links;
-      bool possible = true;
-      const Link in{a, c.entry, b, First(b)}, out{b, Last(b), a, c.exit};
-      for (const Link& l : {in, out}) {
+      std::vector<ContinuityLink> links;
+      std::vector<double> scores;
+      const ContinuityLink in{a, c.entry, b, First(b)}, out{b, Last(b), a, c.exit};
+      for (const ContinuityLink& l : {in, out}) {
         if (l.fx < 0 || l.fy < 0 || l.fy - l.fx > max_gap) continue;
-        const double score = score_of(l);
-        if (score >= 1.0) possible = false;
         links.push_back(l);
+        scores.push_back(score_of(l));
       }
-      if (!possible || links.empty()) continue;
-      for (const Link& l : links) {
-        const double score = score_of(l);
-        any_ends[{l.x, l.fx}].Offer(score, l.y);
-        any_starts[{l.y, l.fy}].Offer(score, l.x);
+      if (links.empty() || *std::max_element(scores.begin(), scores.end()) >= 1.0) continue;
+      for (size_t i = 0; i < links.size(); ++i) {
+        offers->any_ends[{links[i].x, links[i].fx}].Offer(scores[i], links[i].y);
+        offers->any_starts[{links[i].y, links[i].fy}].Offer(scores[i], links[i].x);
       }
       const Evidence e = Agreement(a, b);
       // Continuity is evidence of its own: only a partner clearly rigid with both speaks
@@ -914,47 +926,53 @@ int TrackJoiner::ContinuityRound(int* joins) {
       if (e.firm_contradict > 0 || e.range_disagreement() > o_.max_range_contradiction ||
           Mirrored(a, b, e))
         continue;
-      for (const Link& l : links) {
-        const double score = score_of(l);
-        ends[{l.x, l.fx}].Offer(score, l.y);
-        starts[{l.y, l.fy}].Offer(score, l.x);
+      for (size_t i = 0; i < links.size(); ++i) {
+        offers->ends[{links[i].x, links[i].fx}].Offer(scores[i], links[i].y);
+        offers->starts[{links[i].y, links[i].fy}].Offer(scores[i], links[i].x);
       }
       candidates.push_back({a, b, std::move(links), c.exit >= 0});
     }
   }
+  return candidates;
+}
+
+bool TrackJoiner::Unambiguous(const ContinuityCandidate& j, ContinuityOffers* offers) const {
+  // One link must also be well within the gate, two that agree (a piece that continues its
+  // track into a gap and out of it again) need only be within it.
+  const bool by_gate = j.links.size() < 2;
+  for (const ContinuityLink& l : j.links) {
+    const ContinuityChoice& from = offers->ends[{l.x, l.fx}];
+    const ContinuityChoice& to = offers->starts[{l.y, l.fy}];
+    if (from.who != l.y || to.who != l.x || !from.Clear(by_gate) || !to.Clear(by_gate))
+      return false;
+  }
+  if (!j.into_gap) return true;
   // A piece inside a gap of a track has only continuity for it, and a close neighbour's piece in
   // the same gap continues the track nearly as well (random seed 6: markers 20-45 mm apart). So
   // each end of the piece linked to the track must prefer the track clearly over every track
   // that could continue it there, rejected by the rigid partners or not (the neighbour's own
   // short piece), and an end not linked must have no continuation at all (the neighbour's track
   // coming back just after the piece).
-  auto clear_of_rivals = [&](const Candidate& j) {
-    bool linked_start = false, linked_end = false;
-    for (const Link& l : j.links) {
-      linked_start |= l.y == j.b;
-      linked_end |= l.x == j.b;
-      const Choice& piece = l.y == j.b ? any_starts[{l.y, l.fy}] : any_ends[{l.x, l.fx}];
-      if (piece.who != j.a || !piece.Clear(false)) return false;
-    }
-    if (!linked_start && any_starts[{j.b, First(j.b)}].who >= 0) return false;
-    if (!linked_end && any_ends[{j.b, Last(j.b)}].who >= 0) return false;
-    return true;
-  };
+  bool linked_start = false, linked_end = false;
+  for (const ContinuityLink& l : j.links) {
+    linked_start |= l.y == j.b;
+    linked_end |= l.x == j.b;
+    const ContinuityChoice& piece =
+        l.y == j.b ? offers->any_starts[{l.y, l.fy}] : offers->any_ends[{l.x, l.fx}];
+    if (piece.who != j.a || !piece.Clear(false)) return false;
+  }
+  if (!linked_start && offers->any_starts[{j.b, First(j.b)}].who >= 0) return false;
+  if (!linked_end && offers->any_ends[{j.b, Last(j.b)}].who >= 0) return false;
+  return true;
+}
+
+int TrackJoiner::ContinuityRound(int* joins) {
+  ContinuityOffers offers;
+  const std::vector<ContinuityCandidate> candidates = ContinuityCandidates(&offers);
   int made = 0;
-  std::vector<char> touched(k, 0);
-  for (const Candidate& j : candidates) {
-    if (touched[j.a] || touched[j.b]) continue;
-    // Unambiguous: each link is the best on both of its sides, the runner-up clearly worse;
-    // one link must also be well within the gate, two that agree (a piece that continues its
-    // track into a gap and out of it again) need only be within it.
-    const bool by_gate = j.links.size() < 2;
-    const bool clear = std::all_of(j.links.begin(), j.links.end(), [&](const Link& l) {
-      const Choice& from = ends[{l.x, l.fx}];
-      const Choice& to = starts[{l.y, l.fy}];
-      return from.who == l.y && to.who == l.x && from.Clear(by_gate) && to.Clear(by_gate);
-    });
-    if (!clear) continue;
-    if (j.into_gap && !clear_of_rivals(j)) continue;
+  std::vector<char> touched(fragments_.size(), 0);
+  for (const ContinuityCandidate& j : candidates) {
+    if (touched[j.a] || touched[j.b] || !Unambiguous(j, &offers)) continue;
     touched[j.a] = touched[j.b] = 1;
     Merge(j.a, j.b);
     ++made;

@@ -99,6 +99,29 @@ bool FarEnd(const LabelledSequence& s, const std::vector<int>& child_markers,
   return !child_markers.empty();
 }
 
+// The child's markers' distances from `centre` (the parent's frame): the RMS over markers of
+// each distance's standard deviation over the frames both are seen in, metres.
+double DistanceSpread(const LabelledSequence& s, const BoneMotion& parent,
+                      const std::vector<int>& child_markers, const Eigen::Vector3d& centre) {
+  double sum = 0;
+  int used = 0;
+  for (int m : child_markers) {
+    double d1 = 0, d2 = 0;
+    int n = 0;
+    for (int f = 0; f < s.frame_count; ++f) {
+      if (!parent.valid[f] || !s.present(m, f)) continue;
+      const double d = (parent.world_from_local[f].inverse() * s.positions[m][f] - centre).norm();
+      d1 += d;
+      d2 += d * d;
+      ++n;
+    }
+    if (n < 2) continue;
+    sum += std::max(0.0, d2 / n - (d1 / n) * (d1 / n));
+    ++used;
+  }
+  return used == 0 ? -1 : std::sqrt(sum / used);
+}
+
 }  // namespace
 
 std::string OneAxisWarning(const OneAxisJoint& joint, const std::string& name) {
@@ -174,11 +197,20 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
       measured.freedom = FreeDirection(sequence, fa, markers_of_bone[b], centre, &free_direction);
       if (measured.freedom < 0 || measured.freedom > options.max_freedom) measured.one_axis = false;
     }
+    const double shift =
+        n_along > 0
+            ? std::clamp(along / n_along - u.dot(centre), -options.max_shift_m, options.max_shift_m)
+            : 0;
+    // A ball joint whose other axes turned enough to fix its centre (the studio's 40 s right hip,
+    // 5.3 deg about each: its child's markers' distances spread 2.7 mm about the fitted centre,
+    // 8.8 mm about the one 96 mm along the axis) is no joint left free there.
+    if (measured.one_axis && n_centre >= options.min_frames &&
+        DistanceSpread(sequence, fa, markers_of_bone[b], centre + shift * u) >
+            options.max_cost_ratio * DistanceSpread(sequence, fa, markers_of_bone[b], centre))
+      measured.one_axis = false;
     if (measured.one_axis && n_centre >= options.min_frames && n_along >= options.min_frames &&
         u_b.norm() > 0) {
       u_b.normalize();
-      const double shift =
-          std::clamp(along / n_along - u.dot(centre), -options.max_shift_m, options.max_shift_m);
       for (int f = 0; f < sequence.frame_count; ++f) {
         if (!IsPresent(joint.world[f])) continue;
         if (fa.valid[f]) joint.world[f] += shift * (fa.world_from_local[f].linear() * u);

@@ -38,6 +38,12 @@ struct OneAxisJointOptions {
   // ... and the data leave its centre free along a direction (FreeDirection in
   // joint_estimation.h: the same bound as JointEstimationOptions::hinge_ratio).
   double max_freedom = 0.5;
+  // ... and the move does not raise the spread of the child's markers' distances from the
+  // centre (in the parent's frame, the joint's cost) beyond this factor: where the data leave
+  // the centre free the spread barely changes along the axis (CMU 01_01's shoulders, moved 104 and
+  // 185 mm: 1.5 and 2.15 times), where the turning about the other axes fixes it, it grows (the
+  // studio's 40 s right hip: 3.3 times for 96 mm).
+  double max_cost_ratio = 2.5;
   // Frames both bones need to have a frame in, for the spreads to be measured.
   int min_frames = 60;
   // Largest move of a centre along its axis, metres (a far end that is itself wrong must not

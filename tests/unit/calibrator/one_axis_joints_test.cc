@@ -24,7 +24,9 @@ struct OneAxisScene {
   std::vector<Eigen::Matrix3d> parent_rotation;
 };
 
-OneAxisScene MakeOneAxisScene(double second_axis_amplitude_rad) {
+// `markers_along_axis_m` moves the child's markers along the axis, out of the joint's plane (a
+// thigh whose markers are all lateral).
+OneAxisScene MakeOneAxisScene(double second_axis_amplitude_rad, double markers_along_axis_m = 0) {
   OneAxisScene scene;
   const int frames = 600;
   scene.sequence.frame_count = frames;
@@ -49,7 +51,8 @@ OneAxisScene MakeOneAxisScene(double second_axis_amplitude_rad) {
     scene.parent_rotation.push_back(rp);
     for (int m = 0; m < 4; ++m) {
       scene.sequence.positions[m][f] = rp * parent_markers[m] + tp;
-      scene.sequence.positions[4 + m][f] = rc * child_markers[m] + centre;
+      scene.sequence.positions[4 + m][f] =
+          rc * (child_markers[m] + markers_along_axis_m * Eigen::Vector3d::UnitX()) + centre;
     }
   }
   return scene;
@@ -110,6 +113,27 @@ TEST(CalibratorOneAxisJoints, ACentreTheDataFixAlongTheAxisIsLeftAlone) {
   ASSERT_EQ(summary.joints.size(), 1u);
   EXPECT_LT(summary.joints[0].spread_rad[1], 0.3 * summary.joints[0].spread_rad[0]);
   EXPECT_GT(summary.joints[0].freedom, OneAxisJointOptions{}.max_freedom);
+  EXPECT_FALSE(summary.joints[0].one_axis);
+  EXPECT_EQ(summary.placed, 0);
+  EXPECT_EQ(joints[0].world, before);
+}
+
+// A ball joint that swung mostly about one axis (the second's spread a twelfth of the main's, the
+// centre weakly fixed along the axis: FreeDirection under its bound) whose child's markers all
+// lie 80 mm along the axis from its centre. The turning about the second axis fixes the centre
+// (the markers' distances from it are constant, from the point in their plane they are not): the
+// centre stays where the data put it and is not moved into the markers' plane (the studio's 40 s
+// right hip was moved 96 mm so).
+TEST(CalibratorOneAxisJoints, ACentreTheTurningAboutTheOtherAxesFixesIsNotMovedAlongTheAxis) {
+  const OneAxisScene scene = MakeOneAxisScene(0.05, 0.08);
+  std::vector<JointEstimate> joints = {OffAxisJoint(scene, 0)};
+  const std::vector<Eigen::Vector3d> before = joints[0].world;
+  OneAxisJointsSummary summary;
+  PlaceOneAxisJoints(scene.sequence, {{0, 1, 2, 3}, {4, 5, 6, 7}}, {}, &joints, &summary);
+  ASSERT_EQ(summary.joints.size(), 1u);
+  EXPECT_LT(summary.joints[0].spread_rad[1], 0.3 * summary.joints[0].spread_rad[0]);
+  EXPECT_GE(summary.joints[0].freedom, 0);
+  EXPECT_LT(summary.joints[0].freedom, OneAxisJointOptions{}.max_freedom);
   EXPECT_FALSE(summary.joints[0].one_axis);
   EXPECT_EQ(summary.placed, 0);
   EXPECT_EQ(joints[0].world, before);

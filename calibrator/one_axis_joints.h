@@ -5,7 +5,8 @@
 // medial. This finds such joints from the spread of their relative rotations per axis (the square
 // roots of the eigenvalues of the rotation vectors' covariance about their mean), keeps those whose
 // centre the data leave free along a direction (FreeDirection, the hinge test's measure: a knee
-// that also turned a little about its other axes is fixed by them) and puts each one
+// that also turned a little about its other axes is fixed by them; so is a centre whose move would
+// raise the joint's cost more than OneAxisJointOptions::max_cost_ratio) and puts each one
 // on its axis the way a limb swings: in the plane, perpendicular to the axis, that holds the
 // child's far end (its one child joint, else the centroid of its markers), averaged over every
 // frame. The limb then swings in a plane through its own joints, and its length is the distance

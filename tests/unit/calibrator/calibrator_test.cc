@@ -651,13 +651,15 @@ INSTANTIATE_TEST_SUITE_P(
 // carries more information? A fixture of its own, so that the 20 s tests above do not run again
 // on every length. From the truth's trajectories (2026-12-15, BENCHMARKS.md): model joint RMS at
 // 20 / 40 / 60 / 90 s 5.8 / refused / 2.2 / 2.3 mm (Full41Seed1), 7.0 / 2.5 / 2.9 / 2.8 (Seed2),
-// 5.0 / 3.7 / 2.8 / 2.4 (Seed3), 5.7 / 34.1 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
+// 5.0 / 3.7 / 2.8 / 2.4 (Seed3), 5.7 / 4.2 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
 // (NoRightLegSeed6); worst length at 90 s 0.87, 1.41, 1.61, 1.00, 0.73 %: the shins, whose ankle
 // stays 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, where every
 // other joint keeps converging. At 40 s Seed1 is refused (the right leg clustered as RKNE with
-// RSHN and RANK with the foot's three: those two bones join nowhere) and NoLeftArmSeed5's right
-// hip, swung mostly about one axis, is taken for a hinge and moved 96 mm along it. From the clouds the pipeline
-// breaks down at 60 s (the labelling: see DISABLED_LongerMotionCloudsSkeleton's figures there).
+// RSHN and RANK with the foot's three: those two bones join nowhere). NoLeftArmSeed5's right hip,
+// swung mostly about one axis (22.8 deg RMS, 5.3 about the next), was moved 96 mm along it by the
+// one-axis rule (34.1 mm) until a move that raises the joint's cost more than 2.5 times (here
+// 3.3) was refused (one_axis_joints.h). From the clouds the pipeline breaks down at 60 s (the
+// labelling: see DISABLED_LongerMotionCloudsSkeleton's figures there).
 class CalibratorStudioLonger : public CalibratorStudio {};
 
 TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {

@@ -5,7 +5,8 @@
 // medial. This finds such joints from the spread of their relative rotations per axis (the square
 // roots of the eigenvalues of the rotation vectors' covariance about their mean), keeps those whose
 // centre the data leave free along a direction (FreeDirection, the hinge test's measure: a knee
-// that also turned a little about its other axes is fixed by them) and puts each one
+// that also turned a little about its other axes is fixed by them; so is a centre whose move would
+// raise the joint's cost more than OneAxisJointOptions::max_cost_ratio) and puts each one
 // on its axis the way a limb swings: in the plane, perpendicular to the axis, that holds the
 // child's far end (its one child joint, else the centroid of its markers), averaged over every
 // frame. The limb then swings in a plane through its own joints, and its length is the distance
@@ -38,6 +39,12 @@ struct OneAxisJointOptions {
   // ... and the data leave its centre free along a direction (FreeDirection in
   // joint_estimation.h: the same bound as JointEstimationOptions::hinge_ratio).
   double max_freedom = 0.5;
+  // ... and the move does not raise the spread of the child's markers' distances from the
+  // centre (in the parent's frame, the joint's cost) beyond this factor: where the data leave
+  // the centre free the spread barely changes along the axis (CMU 01_01's shoulders, moved 104 and
+  // 185 mm: 1.5 and 2.15 times), where the turning about the other axes fixes it, it grows (the
+  // studio's 40 s right hip: 3.3 times for 96 mm).
+  double max_cost_ratio = 2.5;
   // Frames both bones need to have a frame in, for the spreads to be measured.
   int min_frames = 60;
   // Largest move of a centre along its axis, metres (a far end that is itself wrong must not

@@ -8,6 +8,25 @@
 
 namespace mocap::calibrator {
 
+namespace {
+
+double RateHz(const PointCloudSequence& clouds) {
+  return clouds.rate_hz > 0 ? clouds.rate_hz : 120.0;
+}
+
+}  // namespace
+
+size_t MaxFragments(int frames, double rate_hz) {
+  // A take's markers break into fragments at every dropout, so their number grows with the take
+  // (the studio's 41-marker gym motion: about 28 kept per second); the joining's statistics table
+  // grows with its square (32 bytes a pair: 3000 fragments 288 MB), which bounds pathological
+  // input (thousands of long ghost tracks).
+  constexpr double kPerSecond = 75;
+  constexpr size_t kFewest = 1500, kMost = 3000;
+  const double per_take = kPerSecond * frames / rate_hz;
+  return std::clamp(static_cast<size_t>(per_take), kFewest, kMost);
+}
+
 Result<LabelledSequence> LabelMarkers(const PointCloudSequence& clouds,
                                       const MarkerLabellingOptions& options,
                                       MarkerLabellingSummary* summary) {
@@ -34,19 +53,18 @@ Result<LabelledSequence> LabelMarkers(const PointCloudSequence& clouds,
     if (seen >= options.min_fragment_frames) kept.push_back(std::move(f));
   }
   s.short_fragments = s.fragments - static_cast<int>(kept.size());
-  // Keep the statistics table bounded on pathological input (thousands of long ghost tracks).
-  constexpr size_t kMaxFragments = 1500;
-  if (kept.size() > kMaxFragments) {
+  const size_t max_fragments = MaxFragments(s.frames, RateHz(clouds));
+  if (kept.size() > max_fragments) {
     std::sort(kept.begin(), kept.end(), [](const Fragment& a, const Fragment& b) {
       return a.positions.size() > b.positions.size();
     });
     s.warnings.push_back(clouds.source + ": " + std::to_string(kept.size()) +
-                         " track fragments; only the longest " + std::to_string(kMaxFragments) +
+                         " track fragments; only the longest " + std::to_string(max_fragments) +
                          " were considered (very noisy input?)");
-    kept.resize(kMaxFragments);
+    kept.resize(max_fragments);
   }
   LabelledSequence labelled = JoinFragments(
-      std::move(kept), s.frames, clouds.rate_hz > 0 ? clouds.rate_hz : 120.0, options, &s);
+      std::move(kept), s.frames, RateHz(clouds), options, &s);
   labelled.rate_hz = clouds.rate_hz;
   if (labelled.marker_count() == 0)
     return FailedPrecondition(clouds.source + ": no marker was tracked over " +

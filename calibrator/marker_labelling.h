@@ -23,6 +23,7 @@
 //   Result<LabelledSequence> labelled = LabelMarkers(clouds, {}, &summary);
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -142,6 +143,10 @@ struct MarkerLabellingSummary {
   std::vector<double> coverage;
   std::vector<std::string> warnings;
 };
+
+// The most track fragments the joining considers (the longest) on a take of `frames` at
+// `rate_hz`: 1500 up to 20 s, 75 per second of take beyond, at most 3000.
+size_t MaxFragments(int frames, double rate_hz);
 
 // Labels `clouds`. Fails (FailedPrecondition) when there are fewer than `min_fragment_frames`
 // frames or no marker could be tracked over enough of the sequence.

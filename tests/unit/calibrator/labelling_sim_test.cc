@@ -14,6 +14,7 @@
 
 #include "calibrator/fragment_joining.h"
 #include "calibrator/fragment_tracking.h"
+#include "tests/unit/calibrator/studio_cases.h"
 #include "calibrator/frame_assignment.h"
 #include "calibrator/marker_labelling.h"
 #include "calibrator/swap_cutting.h"
@@ -546,6 +547,61 @@ INSTANTIATE_TEST_SUITE_P(
                       PassOneCase{"full41_3_no_ghosts", 3, "full41", 0.2, 0.0, 0},
                       PassOneCase{"demo_take", 7, "full41", 0.1, 0.05, 0}),
     [](const ::testing::TestParamInfo<PassOneCase>& info) { return std::string(info.param.name); });
+
+
+// The fragment cap grows with the take: a minute of gym motion breaks its 41 markers into some
+// 1650 fragments worth keeping, more than the 1500 once kept on any take.
+TEST(MarkerLabellingFragmentCap, GrowsWithTheTakeWithinABound) {
+  EXPECT_EQ(MaxFragments(120 * 10, 120.0), 1500u);
+  EXPECT_EQ(MaxFragments(120 * 20, 120.0), 1500u);
+  EXPECT_EQ(MaxFragments(120 * 30, 120.0), 2250u);
+  EXPECT_EQ(MaxFragments(240 * 30, 240.0), 2250u);
+  EXPECT_EQ(MaxFragments(120 * 600, 120.0), 3000u);
+}
+
+// The studio's bodies (studio_cases.h: wobble, noise, occlusion, no ghosts) on the gym motion
+// stretched to 60 s (each joint group swings 3.6 times as slowly), against the same at 20 s.
+// Every fragment is considered (at 60 s the Full41 bodies keep 1654-1670, above the 1500 once
+// kept whatever the take's length). Not met (2026-12-15, tracks for markers, purity, 20 -> 60 s):
+// Full41Seed1 45 -> 46 for 41, 1.00000 -> 0.98478 (0.98060 with 1500 fragments kept);
+// NoLeftArmSeed5 35 -> 38 for 35, 1.00000 -> 0.98634; NoRightLegSeed6 36 -> 36 for 34, 0.99587 ->
+// 0.98405: mirror pairs swapped (the head band's left and right markers, the shoulders, the
+// wrist pair), see BENCHMARKS.md.
+struct StudioLengthCase {
+  int body;
+  double seconds;
+};
+
+class LabellingStudioLonger : public ::testing::TestWithParam<StudioLengthCase> {};
+
+TEST_P(LabellingStudioLonger, DISABLED_OneTrackPerMarkerEveryFragmentConsidered) {
+  testing::StudioCase c = testing::kGymStudioCases[GetParam().body];
+  c.seconds = GetParam().seconds;
+  Result<sim::Scenario> scenario = sim::MakeScenario(testing::StudioOptions(c));
+  ASSERT_TRUE(scenario.ok()) << scenario.status().message();
+  MarkerLabellingSummary summary;
+  const LabellingScore s = Label(scenario.value(), {}, &summary);
+  const int markers = scenario->actors[0].marker_count();
+  std::printf("%s at %.0f s: %d markers, %d tracks (%d split, %d ghost), purity %.5f, recall "
+              "%.4f, fragments %d (%d short), joins %d+%d, dropped tracks %d\n%s",
+              c.name, c.seconds, markers, s.tracks, s.split_markers, s.ghost_tracks, s.purity,
+              s.recall, summary.fragments, summary.short_fragments, summary.rigidity_joins,
+              summary.continuity_joins, summary.dropped_tracks, s.diagnosis.c_str());
+  for (const std::string& w : summary.warnings)
+    EXPECT_EQ(w.find("were considered"), std::string::npos) << w;
+  EXPECT_EQ(s.tracks, markers);
+  EXPECT_GT(s.purity, 0.999);
+}
+
+INSTANTIATE_TEST_SUITE_P(Studio, LabellingStudioLonger,
+                         ::testing::Values(StudioLengthCase{0, 20}, StudioLengthCase{0, 60},
+                                           StudioLengthCase{3, 20}, StudioLengthCase{3, 60},
+                                           StudioLengthCase{4, 20}, StudioLengthCase{4, 60}),
+                         [](const ::testing::TestParamInfo<StudioLengthCase>& info) {
+                           return std::string(testing::kGymStudioCases[info.param.body].name) +
+                                  "At" + std::to_string(static_cast<int>(info.param.seconds)) +
+                                  "s";
+                         });
 
 }  // namespace
 }  // namespace mocap::calibrator

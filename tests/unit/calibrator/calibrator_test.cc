@@ -656,8 +656,8 @@ INSTANTIATE_TEST_SUITE_P(
 // stays 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, where every
 // other joint keeps converging. At 40 s Seed1 is refused (the right leg clustered as RKNE with
 // RSHN and RANK with the foot's three: those two bones join nowhere) and NoLeftArmSeed5's right
-// hip, swung mostly about one axis, is taken for a hinge and moved 96 mm along it. From the clouds the pipeline
-// breaks down at 60 s (the labelling: see DISABLED_LongerMotionCloudsSkeleton's figures there).
+// hip, swung mostly about one axis, is taken for a hinge and moved 96 mm along it. From the
+// clouds the pipeline breaks down at 60 s (see DISABLED_LongerMotionCloudsSkeleton's figures).
 class CalibratorStudioLonger : public CalibratorStudio {};
 
 TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {
@@ -666,11 +666,15 @@ TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met (2026-12-15): at 60 s the labelling breaks up (Full41 bodies: 1654-1670 fragments, more
-// than the 1500 LabelMarkers keeps), no body gets the truth's tree with every marker on its bone:
+// Not met (2026-12-15): at 60 s no body gets the truth's tree with every marker on its bone. Once
+// the labelling considered only the longest 1500 of the Full41 bodies' 1654-1670 fragments:
 // Full41Seed1 and Seed2 unnamed (45 and 42 markers on a wrong bone), Seed3 named with 5 on a wrong
-// bone and model RMS 15.9 mm, NoLeftArmSeed5 38 and 132.7 mm, NoRightLegSeed6 refused (7 of 15
-// bones join it nowhere); 18-52 s each on the 2-core VM at load 5-6.
+// bone and model RMS 15.9 mm. With the cap grown with the take (MaxFragments): Seed1 named with
+// an extra Neck bone, 3 on a wrong bone, 12.0 mm (the hands 29-37 mm); Seed2 2, 21.8 mm (the left
+// forearm's joint 108 mm off in its frame); Seed3 1, 4.3 mm, no LeftHand. Under the cap all along:
+// NoLeftArmSeed5 38 and 132.7 mm, NoRightLegSeed6 refused (7 of 15 bones join it nowhere): their
+// labelling swaps mirror pairs at 60 s (labelling_sim_test.cc, LabellingStudioLonger). 47-72 s
+// each on the 2-core VM at load 5-6.
 TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionCloudsSkeleton) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
   ASSERT_TRUE(gym.ok()) << gym.status().message();

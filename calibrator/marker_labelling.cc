@@ -63,8 +63,8 @@ Result<LabelledSequence> LabelMarkers(const PointCloudSequence& clouds,
                          " were considered (very noisy input?)");
     kept.resize(max_fragments);
   }
-  LabelledSequence labelled = JoinFragments(
-      std::move(kept), s.frames, RateHz(clouds), options, &s);
+  LabelledSequence labelled =
+      JoinFragments(std::move(kept), s.frames, RateHz(clouds), options, &s);
   labelled.rate_hz = clouds.rate_hz;
   if (labelled.marker_count() == 0)
     return FailedPrecondition(clouds.source + ": no marker was tracked over " +

@@ -577,22 +577,22 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 evening, after the
-// samples far from a bone's joint were left out of the bones that join nowhere and a forearm
-// without a hand had its elbow placed on its axis): the truth's tree for Full41Seed3,
-// NoLeftArmSeed5 and NoRightLegSeed6 (Seed1 lacks the LeftHand, Seed2 the RightFoot); markers on
-// the wrong bone Full41Seed1 1, Seed2 5, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint
-// RMS 8.5, 11.9, 5.4, 4.9, 16.9 mm; worst length 3.0, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3
+// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 night, after a
+// lone marker's piece inside a gap of its track was joined to it): the truth's tree for
+// Full41Seed1, Seed3, NoLeftArmSeed5 and NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on
+// the wrong bone Full41Seed1 0, Seed2 4, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint
+// RMS 8.7, 10.3, 5.4, 4.9, 16.9 mm; worst length 3.8, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3
 // of 15 bones join it nowhere"): over frames 675-718 the left arm's tracks held the right arm's
-// markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1: the
-// tree lacks the LeftHand (its one marker LFIN, a clean track, is clustered onto the forearm: the
-// wrist barely turned). Seed2: RightFoot RMT5 on the Hips (the right leg barely turned all take:
-// its distances to the pelvis's markers vary 2.6-3.5 mm, under the rigid threshold; in the pelvis's
-// frame its residual is 3.5 times the pelvis markers', which the calibration warns about), RHEE,
-// RTOE on the RightLowerLeg (foot and shank one bone: the ankle barely turned), RFRM on the
-// RightHand, LFIN on the LeftLowerArm; Seed6: LHEE on the Hips (moved there by
-// MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every marker right, the
-// joints and lengths off as from the trajectories
+// markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1 lacked
+// the LeftHand until the labelling joined LFIN's wrist-turn piece into its track's gap. Seed2:
+// RightFoot RMT5 on the Hips, RHEE, RTOE on the RightLowerLeg (foot and shank one bone), RFRM on
+// the RightHand. The foot's tracks hold none of the frames of the right leg's own exercise (the
+// labelling loses the leg for 0.6-1.2 s at each end of it and RMT5's samples there are in no
+// track), and over the frames they do hold even the truth's distances are rigid (RMT5 to RBWT
+// 2.6 mm std); in the pelvis's frame RMT5's residual is 3.5 times the pelvis markers', which the
+// calibration warns about. Seed6: LHEE on the Hips (its exercise is one short piece, moved there
+// by MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every marker right,
+// the joints and lengths off as from the trajectories
 // (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));

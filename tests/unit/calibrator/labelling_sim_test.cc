@@ -121,6 +121,14 @@ Eigen::Isometry3d TurningBody(int f) {
   return body;
 }
 
+// The fragment of `marker`'s true positions over frames first..last.
+Fragment TruthFragment(const std::vector<std::vector<Eigen::Vector3d>>& truth, int marker,
+                       int first, int last) {
+  Fragment fr{first, {}};
+  for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
+  return fr;
+}
+
 // A thigh of two markers (the thigh marker T and the knee marker K) hangs from a pelvis of four
 // and swings a little, except in frames 500-699 where the hip flexes by 70 degrees for the only
 // time. T's track is lost in 400-419 and 701-719; K is seen throughout. T's middle piece has one
@@ -146,17 +154,12 @@ TEST(CalibratorFragmentJoining, ABonesNewPoseIsNoRangeContradiction) {
     for (int m = 0; m < 4; ++m) truth[m][f] = body * pelvis[m] + jitter();
     for (int m = 0; m < 2; ++m) truth[4 + m][f] = body * (hip + hip_turn * thigh[m]) + jitter();
   }
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
   std::vector<Fragment> fragments;
-  for (int m = 0; m < 4; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
-  fragments.push_back(fragment(5, 0, kFrames - 1));  // K
-  fragments.push_back(fragment(4, 0, 399));          // T
-  fragments.push_back(fragment(4, 420, 700));
-  fragments.push_back(fragment(4, 720, kFrames - 1));
+  for (int m = 0; m < 4; ++m) fragments.push_back(TruthFragment(truth, m, 0, kFrames - 1));
+  fragments.push_back(TruthFragment(truth, 5, 0, kFrames - 1));  // K
+  fragments.push_back(TruthFragment(truth, 4, 0, 399));          // T
+  fragments.push_back(TruthFragment(truth, 4, 420, 700));
+  fragments.push_back(TruthFragment(truth, 4, 720, kFrames - 1));
   MarkerLabellingSummary summary;
   const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
   ASSERT_EQ(labelled.marker_count(), 6);
@@ -191,14 +194,9 @@ TEST(CalibratorFragmentJoining, ATrackSeenWithBothSidesIsNoRival) {
     truth[2][f] = body * Eigen::Vector3d(kRadius * std::sin(swing), kRadius * std::cos(swing), 0) +
                   jitter();                                                        // X
   }
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
-  const std::vector<Fragment> fragments = {fragment(0, 0, kFrames - 1),
-                                           fragment(1, 0, kFrames - 1), fragment(2, 0, 499),
-                                           fragment(2, 600, kFrames - 1)};
+  const std::vector<Fragment> fragments = {
+      TruthFragment(truth, 0, 0, kFrames - 1), TruthFragment(truth, 1, 0, kFrames - 1),
+      TruthFragment(truth, 2, 0, 499), TruthFragment(truth, 2, 600, kFrames - 1)};
   MarkerLabellingSummary summary;
   const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
   ASSERT_EQ(labelled.marker_count(), 3);
@@ -246,15 +244,10 @@ TEST(CalibratorFragmentJoining, ALoneMarkersTurningPieceInItsTracksGapIsJoined) 
       kFrames,
       [](int f) { return f >= 505 && f < 675 ? 0.5 * std::sin(2 * M_PI * (f - 505) / 170) : 0; },
       [](int) { return 0.0; });
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
   std::vector<Fragment> fragments;
-  for (int m = 0; m < 3; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
+  for (int m = 0; m < 3; ++m) fragments.push_back(TruthFragment(truth, m, 0, kFrames - 1));
   for (auto [first, last] : {std::pair{0, 499}, {520, 660}, {680, kFrames - 1}})
-    fragments.push_back(fragment(3, first, last));
+    fragments.push_back(TruthFragment(truth, 3, first, last));
   MarkerLabellingSummary summary;
   const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
   EXPECT_EQ(labelled.marker_count(), 4);
@@ -277,17 +270,12 @@ TEST(CalibratorFragmentJoining, ANeighboursPieceInATracksGapIsNotJoinedToIt) {
   constexpr int kFrames = 1200;
   const auto truth = WristScene(kFrames, [](int) { return 0.0; },
                                 [](int f) { return 0.6 * std::sin(2 * M_PI * (f - 495) / 100); });
-  auto fragment = [&](int marker, int first, int last) {
-    Fragment fr{first, {}};
-    for (int f = first; f <= last; ++f) fr.positions.push_back(truth[marker][f]);
-    return fr;
-  };
   std::vector<Fragment> fragments;
-  for (int m = 0; m < 3; ++m) fragments.push_back(fragment(m, 0, kFrames - 1));
-  fragments.push_back(fragment(3, 0, 489));
-  fragments.push_back(fragment(3, 901, kFrames - 1));
-  fragments.push_back(fragment(4, 495, 600));
-  fragments.push_back(fragment(4, 610, kFrames - 1));
+  for (int m = 0; m < 3; ++m) fragments.push_back(TruthFragment(truth, m, 0, kFrames - 1));
+  fragments.push_back(TruthFragment(truth, 3, 0, 489));
+  fragments.push_back(TruthFragment(truth, 3, 901, kFrames - 1));
+  fragments.push_back(TruthFragment(truth, 4, 495, 600));
+  fragments.push_back(TruthFragment(truth, 4, 610, kFrames - 1));
   MarkerLabellingSummary summary;
   const LabelledSequence labelled = JoinFragments(fragments, kFrames, 120.0, {}, &summary);
   EXPECT_EQ(labelled.marker_count(), 5);
@@ -626,7 +614,8 @@ TEST_P(PassOneFragments, NoKeptFragmentHoldsTwoMarkers) {
     ++kept;
     if (samples.size() < 2) continue;
     ++mixed;
-    std::string line = "fragment [" + std::to_string(fr.start) + "-" + std::to_string(fr.end()) + "]:";
+    std::string line =
+        "fragment [" + std::to_string(fr.start) + "-" + std::to_string(fr.end()) + "]:";
     for (const auto& [marker, n] : samples)
       line += " " + MarkerName(scenario.value(), marker) + " " + std::to_string(n);
     ADD_FAILURE() << line;

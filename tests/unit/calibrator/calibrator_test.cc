@@ -520,6 +520,19 @@ class CalibratorStudio : public ::testing::TestWithParam<StudioCase> {
     model_ = MeasureModel(gym_, calibration_);
     Print(gym_, calibration_, accuracy_);
   }
+  // The whole pipeline from the shuffled clouds, against every goal of the issue.
+  void ExpectTheTruthFromClouds() {
+    Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
+    ASSERT_TRUE(gym.ok()) << gym.status().message();
+    Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    const Accuracy a = Measure(gym.value(), c.value());
+    Print(gym.value(), c.value(), a);
+    EXPECT_TRUE(a.same_tree);
+    EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.003);
+    EXPECT_LT(a.worst_length_error, 0.01);
+    EXPECT_EQ(a.wrong_bone_markers, 0);
+  }
   GymSequence gym_;
   SkeletonCalibration calibration_;
   Accuracy accuracy_;
@@ -595,16 +608,7 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
 // the joints and lengths off as from the trajectories
 // (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
-  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
-  ASSERT_TRUE(gym.ok()) << gym.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  const Accuracy a = Measure(gym.value(), c.value());
-  Print(gym.value(), c.value(), a);
-  EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.003);
-  EXPECT_LT(a.worst_length_error, 0.01);
-  EXPECT_EQ(a.wrong_bone_markers, 0);
+  ExpectTheTruthFromClouds();
 }
 
 // Full41Seed3's clouds once took the split of a bone that joins the tree nowhere
@@ -678,16 +682,7 @@ TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {
 // labelling swaps mirror pairs at 60 s (labelling_sim_test.cc, LabellingStudioLonger). 47-72 s
 // each on the 2-core VM at load 5-6.
 TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionCloudsSkeleton) {
-  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(GetParam()));
-  ASSERT_TRUE(gym.ok()) << gym.status().message();
-  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
-  ASSERT_TRUE(c.ok()) << c.status().message();
-  const Accuracy a = Measure(gym.value(), c.value());
-  Print(gym.value(), c.value(), a);
-  EXPECT_TRUE(a.same_tree);
-  EXPECT_LT(MeasureModel(gym.value(), c.value()).joint_rms_m, 0.003);
-  EXPECT_LT(a.worst_length_error, 0.01);
-  EXPECT_EQ(a.wrong_bone_markers, 0);
+  ExpectTheTruthFromClouds();
 }
 
 std::vector<StudioCase> LongerStudioCases(std::initializer_list<double> lengths) {

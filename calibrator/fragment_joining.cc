@@ -70,6 +70,12 @@ struct ContinuityOffers {
   std::map<End, ContinuityChoice> ends, starts;
   // The same, offered by every track that could continue there, whatever its rigid partners say.
   std::map<End, ContinuityChoice> any_ends, any_starts;
+  // The choice offered at `end` in `of`; an empty one (no continuation) where none was.
+  static const ContinuityChoice& At(const std::map<End, ContinuityChoice>& of, End end) {
+    static const ContinuityChoice kNone;
+    const auto it = of.find(end);
+    return it == of.end() ? kNone : it->second;
+  }
 };
 
 struct Interval {
@@ -192,7 +198,7 @@ class TrackJoiner {
   std::vector<ContinuityCandidate> ContinuityCandidates(ContinuityOffers* offers) const;
   // Whether each of the candidate's links is the best on both of its sides, the runner-up
   // clearly worse, and, for a piece inside a gap, against every track that could continue it.
-  bool Unambiguous(const ContinuityCandidate& j, ContinuityOffers* offers) const;
+  bool Unambiguous(const ContinuityCandidate& j, const ContinuityOffers& offers) const;
 
   const MarkerLabellingOptions& o_;
   std::vector<Fragment> fragments_;
@@ -1029,13 +1035,14 @@ std::vector<ContinuityCandidate> TrackJoiner::ContinuityCandidates(
   return candidates;
 }
 
-bool TrackJoiner::Unambiguous(const ContinuityCandidate& j, ContinuityOffers* offers) const {
+bool TrackJoiner::Unambiguous(const ContinuityCandidate& j,
+                              const ContinuityOffers& offers) const {
   // One link must also be well within the gate, two that agree (a piece that continues its
   // track into a gap and out of it again) need only be within it.
   const bool by_gate = j.links.size() < 2;
   for (const ContinuityLink& l : j.links) {
-    const ContinuityChoice& from = offers->ends[{l.x, l.fx}];
-    const ContinuityChoice& to = offers->starts[{l.y, l.fy}];
+    const ContinuityChoice& from = ContinuityOffers::At(offers.ends, {l.x, l.fx});
+    const ContinuityChoice& to = ContinuityOffers::At(offers.starts, {l.y, l.fy});
     if (from.who != l.y || to.who != l.x || !from.Clear(by_gate) || !to.Clear(by_gate))
       return false;
   }
@@ -1051,11 +1058,14 @@ bool TrackJoiner::Unambiguous(const ContinuityCandidate& j, ContinuityOffers* of
     linked_start |= l.y == j.b;
     linked_end |= l.x == j.b;
     const ContinuityChoice& piece =
-        l.y == j.b ? offers->any_starts[{l.y, l.fy}] : offers->any_ends[{l.x, l.fx}];
+        l.y == j.b ? ContinuityOffers::At(offers.any_starts, {l.y, l.fy})
+                   : ContinuityOffers::At(offers.any_ends, {l.x, l.fx});
     if (piece.who != j.a || !piece.Clear(false)) return false;
   }
-  if (!linked_start && offers->any_starts[{j.b, First(j.b)}].who >= 0) return false;
-  if (!linked_end && offers->any_ends[{j.b, Last(j.b)}].who >= 0) return false;
+  if (!linked_start && ContinuityOffers::At(offers.any_starts, {j.b, First(j.b)}).who >= 0)
+    return false;
+  if (!linked_end && ContinuityOffers::At(offers.any_ends, {j.b, Last(j.b)}).who >= 0)
+    return false;
   return true;
 }
 
@@ -1065,7 +1075,7 @@ int TrackJoiner::ContinuityRound(int* joins) {
   int made = 0;
   std::vector<char> touched(fragments_.size(), 0);
   for (const ContinuityCandidate& j : candidates) {
-    if (touched[j.a] || touched[j.b] || !Unambiguous(j, &offers)) continue;
+    if (touched[j.a] || touched[j.b] || !Unambiguous(j, offers)) continue;
     touched[j.a] = touched[j.b] = 1;
     Merge(j.a, j.b);
     ++made;

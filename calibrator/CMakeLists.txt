@@ -11,6 +11,7 @@ add_library(mocap_calibrator STATIC
   marker_clustering.cc
   bone_motion.cc
   joint_estimation.cc
+  frame_noise_joint.cc
   skeleton_parameters.cc
   template_matching.cc
   skeleton_calibrator.cc

@@ -10,6 +10,7 @@
 #include <numeric>
 #include <random>
 
+#include "calibrator/frame_noise_joint.h"
 #include "services/model/kinematics.h"
 
 namespace mocap::calibrator {
@@ -780,6 +781,29 @@ void PlaceHingeCentres(const LabelledSequence& s, const std::vector<BoneMotion>&
   }
 }
 
+// The joint of a rigid bone and a sparse one solved again with the rigid bone's pose free in each
+// frame about its fit (frame_noise_joint.h), on the frames where the joint moves.
+void RefineForFrameNoise(const LabelledSequence& work, const BoneMotion& rigid,
+                         const BoneMotion& sparse, const JointEstimationOptions& options,
+                         Eigen::Vector3d* centre, std::vector<double>* radius,
+                         std::vector<Eigen::Vector3d>* world) {
+  std::vector<int> all(work.frame_count);
+  std::iota(all.begin(), all.end(), 0);
+  const FrameNoiseJoint refined =
+      SolveJointWithFrameNoise(work, rigid, sparse, MovingFrames(work, rigid, sparse, all, options),
+                               *centre, *radius, options);
+  if (!refined.converged) return;
+  *centre = refined.centre;
+  *radius = refined.radius;
+  for (size_t f = 0; f < world->size(); ++f)
+    if (IsPresent((*world)[f]) && rigid.valid[f]) (*world)[f] = rigid.world_from_local[f] * *centre;
+}
+
+bool IsLeaf(const GrownStructure& structure, int bone) {
+  return std::none_of(structure.joints.begin(), structure.joints.end(),
+                      [&](const JointEstimate& j) { return j.bone_a == bone; });
+}
+
 }  // namespace
 
 // A rigid leaf bone attached to a bone of one or two markers (a foot to a shin): the parent's
@@ -791,18 +815,35 @@ void ChildCarriesLeafJoints(const LabelledSequence& work, const std::vector<Bone
   for (JointEstimate& joint : out->joints) {
     const int ba = joint.bone_a, bb = joint.bone_b;
     if (bones[ba].rigid || bones[ba].markers.size() < 2 || !bones[bb].rigid) continue;
-    const bool leaf = std::none_of(out->joints.begin(), out->joints.end(),
-                                   [&](const JointEstimate& j) { return j.bone_a == bb; });
-    if (!leaf) continue;
+    if (!IsLeaf(*out, bb)) continue;
     const std::vector<int> frames =
         DiverseSamples(work, bones[bb], bones[ba], options.sample_frames);
     const JointEstimate sample = SolveJoint(work, bones[ba], bones[bb], frames, options);
     if (!sample.feasible || !std::isfinite(sample.cost_m)) continue;
     JointEstimate own = SolveJointAllFrames(work, bones[ba], bones[bb], options, sample);
     if (!own.feasible || !std::isfinite(own.cost_m)) continue;
+    RefineForFrameNoise(work, bones[bb], bones[ba], options, &own.centre_in_b, &own.radius_a,
+                        &own.world);
     own.bone_a = ba;
     own.bone_b = bb;
     joint = std::move(own);
+  }
+}
+
+// A leaf of one or two markers on a rigid bone (a hand's marker on the forearm): its joint,
+// carried by the parent's frame, is solved again with that frame's noise (frame_noise_joint.h).
+// Not for a sparse bone with children: its joint is the parent frame of the next (a thigh's hip
+// and knee), and solved so, the studio's knees came 50-90 mm off.
+void ParentCarriesLeafJoints(const LabelledSequence& work, const std::vector<BoneMotion>& bones,
+                             const JointEstimationOptions& options, GrownStructure* out) {
+  for (JointEstimate& joint : out->joints) {
+    const int ba = joint.bone_a, bb = joint.bone_b;
+    if (!bones[ba].rigid || bones[bb].rigid || !IsLeaf(*out, bb) || !joint.feasible ||
+        !std::isfinite(joint.cost_m) ||
+        static_cast<int>(joint.world.size()) != work.frame_count)
+      continue;
+    RefineForFrameNoise(work, bones[ba], bones[bb], options, &joint.centre_in_a, &joint.radius_b,
+                        &joint.world);
   }
 }
 
@@ -896,6 +937,7 @@ GrownStructure GrowStructure(const LabelledSequence& sequence,
   for (int b = 0; b < n; ++b)
     if (!in_tree[b]) out.unattached.push_back(b);
   if (options.child_carries_joint) ChildCarriesLeafJoints(work, bones, options, &out);
+  ParentCarriesLeafJoints(work, bones, options, &out);
   PlaceHingeCentres(sequence, bones, frame_of, options, &out);
   return out;
 }

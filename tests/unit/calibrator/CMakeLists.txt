@@ -37,3 +37,6 @@ mocap_add_test(NAME calibrator_unattached_bones_test SOURCES unattached_bones_te
 
 mocap_add_test(NAME calibrator_hinge_placement_test SOURCES hinge_placement_test.cc
   LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_frame_noise_joint_test SOURCES frame_noise_joint_test.cc
+  LIBS mocap_calibrator)

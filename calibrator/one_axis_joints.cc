@@ -122,6 +122,101 @@ double DistanceSpread(const LabelledSequence& s, const BoneMotion& parent,
   return used == 0 ? -1 : std::sqrt(sum / used);
 }
 
+// The child joint that continues bone `b`'s limb, null when there is none or more than one: the
+// far end of the limb is there.
+const JointEstimate* DistalJoint(const std::vector<JointEstimate>& joints,
+                                 const std::vector<std::vector<int>>& markers_of_bone, int b) {
+  const JointEstimate* distal = nullptr;
+  int distal_count = 0;
+  // A child joint to a bone of one marker is no continuation of the limb (a marker the
+  // clustering left alone, a finger): the far end is the one child of two markers or more.
+  for (const JointEstimate& j : joints)
+    if (j.bone_a == b && markers_of_bone[j.bone_b].size() >= 2) {
+      distal = &j;
+      ++distal_count;
+    }
+  if (distal_count != 1) distal = nullptr;
+  return distal;
+}
+
+// Sums over the frames of a joint turned about the axis `u` (in the parent's frame) that place
+// it on that axis.
+struct AxisSums {
+  // The centre in a's frame (summed, then the mean), and the offset of the far end from it
+  // along the axis (summed).
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  double along = 0;
+  int n_centre = 0, n_along = 0;
+  // The axis in b's frame (summed), to move the centre in the frames where only b is known.
+  Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
+};
+
+// The centre in a's frame, and the mean offset of the far end from it along the axis.
+AxisSums SumAlongAxis(const LabelledSequence& sequence, const BoneMotion& fa,
+                      const BoneMotion& fb, const JointEstimate& joint, const Eigen::Vector3d& u,
+                      const std::vector<int>& child_markers, const JointEstimate* distal) {
+  AxisSums s;
+  for (int f = 0; f < sequence.frame_count; ++f) {
+    if (!fa.valid[f] || !IsPresent(joint.world[f])) continue;
+    const Eigen::Isometry3d a_from_world = fa.world_from_local[f].inverse();
+    s.centre += a_from_world * joint.world[f];
+    ++s.n_centre;
+    if (fb.valid[f])
+      s.u_b += fb.world_from_local[f].linear().transpose() * (fa.world_from_local[f].linear() * u);
+    Eigen::Vector3d far;
+    if (!FarEnd(sequence, child_markers, distal, f, &far)) continue;
+    s.along += u.dot(a_from_world * far);
+    ++s.n_along;
+  }
+  return s;
+}
+
+// The move of the centre along the axis that puts the far end in its plane (the centre in
+// `sums` made the mean first). A joint whose centre the data fix is no joint left free along
+// its axis: `measured` is then no longer one-axis, and the move is not made.
+double ShiftAlongAxis(const LabelledSequence& sequence, const BoneMotion& fa,
+                      const std::vector<int>& child_markers, const Eigen::Vector3d& u,
+                      const OneAxisJointOptions& options, AxisSums* sums,
+                      OneAxisJoint* measured) {
+  if (measured->one_axis && sums->n_centre >= options.min_frames) {
+    sums->centre /= sums->n_centre;
+    // Only where the data leave the centre free, as a hinge's: a knee that also turned about
+    // its other axes (CMU 85_12's left knee, 0.66) has its place along the axis fixed by them,
+    // and moving it there (46 mm) raised its joint cost from 5.1 to 12.7 mm.
+    Eigen::Vector3d free_direction;
+    measured->freedom = FreeDirection(sequence, fa, child_markers, sums->centre, &free_direction);
+    if (measured->freedom < 0 || measured->freedom > options.max_freedom)
+      measured->one_axis = false;
+  }
+  const Eigen::Vector3d& centre = sums->centre;
+  const double shift =
+      sums->n_along > 0 ? std::clamp(sums->along / sums->n_along - u.dot(centre),
+                                     -options.max_shift_m, options.max_shift_m)
+                        : 0;
+  // A ball joint whose other axes turned enough to fix its centre (the studio's 40 s right hip,
+  // 5.3 deg about each: its child's markers' distances spread 2.7 mm about the fitted centre,
+  // 8.8 mm about the one 96 mm along the axis) is no joint left free there.
+  if (measured->one_axis && sums->n_centre >= options.min_frames &&
+      DistanceSpread(sequence, fa, child_markers, centre + shift * u) >
+          options.max_cost_ratio * DistanceSpread(sequence, fa, child_markers, centre))
+    measured->one_axis = false;
+  return shift;
+}
+
+// Moves the joint `shift` along its axis, `u` in a's frame and `u_b` in b's, in every frame
+// (by b's frame where a's is unknown) and in both bones' frames.
+void MoveAlongAxis(const BoneMotion& fa, const BoneMotion& fb, const Eigen::Vector3d& u,
+                   Eigen::Vector3d u_b, double shift, int frame_count, JointEstimate* joint) {
+  u_b.normalize();
+  for (int f = 0; f < frame_count; ++f) {
+    if (!IsPresent(joint->world[f])) continue;
+    if (fa.valid[f]) joint->world[f] += shift * (fa.world_from_local[f].linear() * u);
+    else if (fb.valid[f]) joint->world[f] += shift * (fb.world_from_local[f].linear() * u_b);
+  }
+  joint->centre_in_a += shift * u;
+  joint->centre_in_b += shift * u_b;
+}
+
 }  // namespace
 
 std::string OneAxisWarning(const OneAxisJoint& joint, const std::string& name) {
@@ -161,63 +256,15 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
                         measured.spread_rad[0] >= options.min_main_rotation_rad &&
                         measured.spread_rad[1] <=
                             options.max_second_axis_ratio * measured.spread_rad[0];
-    const JointEstimate* distal = nullptr;
-    int distal_count = 0;
-    // A child joint to a bone of one marker is no continuation of the limb (a marker the
-    // clustering left alone, a finger): the far end is the one child of two markers or more.
-    for (const JointEstimate& j : *joints)
-      if (j.bone_a == b && markers_of_bone[j.bone_b].size() >= 2) {
-        distal = &j;
-        ++distal_count;
-      }
-    if (distal_count != 1) distal = nullptr;
-    // The centre in a's frame, and the mean offset of the far end from it along the axis.
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    double along = 0;
-    int n_centre = 0, n_along = 0;
-    Eigen::Vector3d u_b = Eigen::Vector3d::Zero();
-    for (int f = 0; measured.one_axis && f < sequence.frame_count; ++f) {
-      if (!fa.valid[f] || !IsPresent(joint.world[f])) continue;
-      const Eigen::Isometry3d a_from_world = fa.world_from_local[f].inverse();
-      centre += a_from_world * joint.world[f];
-      ++n_centre;
-      if (fb.valid[f])
-        u_b += fb.world_from_local[f].linear().transpose() * (fa.world_from_local[f].linear() * u);
-      Eigen::Vector3d far;
-      if (!FarEnd(sequence, markers_of_bone[b], distal, f, &far)) continue;
-      along += u.dot(a_from_world * far);
-      ++n_along;
-    }
-    if (measured.one_axis && n_centre >= options.min_frames) {
-      centre /= n_centre;
-      // Only where the data leave the centre free, as a hinge's: a knee that also turned about
-      // its other axes (CMU 85_12's left knee, 0.66) has its place along the axis fixed by them,
-      // and moving it there (46 mm) raised its joint cost from 5.1 to 12.7 mm.
-      Eigen::Vector3d free_direction;
-      measured.freedom = FreeDirection(sequence, fa, markers_of_bone[b], centre, &free_direction);
-      if (measured.freedom < 0 || measured.freedom > options.max_freedom) measured.one_axis = false;
-    }
+    const JointEstimate* distal = DistalJoint(*joints, markers_of_bone, b);
+    AxisSums sums;
+    if (measured.one_axis)
+      sums = SumAlongAxis(sequence, fa, fb, joint, u, markers_of_bone[b], distal);
     const double shift =
-        n_along > 0
-            ? std::clamp(along / n_along - u.dot(centre), -options.max_shift_m, options.max_shift_m)
-            : 0;
-    // A ball joint whose other axes turned enough to fix its centre (the studio's 40 s right hip,
-    // 5.3 deg about each: its child's markers' distances spread 2.7 mm about the fitted centre,
-    // 8.8 mm about the one 96 mm along the axis) is no joint left free there.
-    if (measured.one_axis && n_centre >= options.min_frames &&
-        DistanceSpread(sequence, fa, markers_of_bone[b], centre + shift * u) >
-            options.max_cost_ratio * DistanceSpread(sequence, fa, markers_of_bone[b], centre))
-      measured.one_axis = false;
-    if (measured.one_axis && n_centre >= options.min_frames && n_along >= options.min_frames &&
-        u_b.norm() > 0) {
-      u_b.normalize();
-      for (int f = 0; f < sequence.frame_count; ++f) {
-        if (!IsPresent(joint.world[f])) continue;
-        if (fa.valid[f]) joint.world[f] += shift * (fa.world_from_local[f].linear() * u);
-        else if (fb.valid[f]) joint.world[f] += shift * (fb.world_from_local[f].linear() * u_b);
-      }
-      joint.centre_in_a += shift * u;
-      joint.centre_in_b += shift * u_b;
+        ShiftAlongAxis(sequence, fa, markers_of_bone[b], u, options, &sums, &measured);
+    if (measured.one_axis && sums.n_centre >= options.min_frames &&
+        sums.n_along >= options.min_frames && sums.u_b.norm() > 0) {
+      MoveAlongAxis(fa, fb, u, sums.u_b, shift, sequence.frame_count, &joint);
       measured.shift_m = shift;
       ++sum.placed;
       sum.warnings.push_back(OneAxisWarning(

@@ -619,6 +619,486 @@ void NameOneAxisJoints(const SkeletonCalibration& out,
   }
 }
 
+
+// A sequence without motion moves no joint: there is nothing to calibrate, and every step after
+// would fit noise.
+Status CheckMotion(const LabelledSequence& seq, const std::string& source,
+                   const SkeletonCalibrationOptions& options) {
+  const double motion = LargestMotion(seq);
+  if (motion < options.min_motion_m)
+    return FailedPrecondition(source + ": no motion (markers moved at most " +
+                              std::to_string(motion * 1000) +
+                              " mm): the calibration needs the joints moved through their range");
+  return Status::Ok();
+}
+
+// The bones kept in the skeleton, renumbered 0..k-1, and their geometry at the rest frame: what
+// the humanoid template is matched against.
+struct KeptBones {
+  std::vector<int> new_index;
+  std::vector<std::vector<int>> markers_of_bone;
+  std::vector<int> unused;
+  TreeGeometry geometry;
+  bool undetermined_joint = false;
+};
+
+// The bones of `clustered` marked in `kept_bones` with the `joints` between them, at the `rest`
+// frame; the markers of the other bones are unused. Made again for every trial of the naming
+// (FoldStrayLeafMarkers), so it depends on nothing but its arguments.
+KeptBones KeepBones(const LabelledSequence& seq, int rest,
+                    const std::vector<std::vector<int>>& clustered,
+                    const std::vector<char>& kept_bones, const std::vector<JointEstimate>& joints) {
+  const int bone_count = static_cast<int>(clustered.size());
+  KeptBones out;
+  out.new_index.assign(bone_count, -1);
+  for (int b = 0; b < bone_count; ++b)
+    if (kept_bones[b]) {
+      out.new_index[b] = static_cast<int>(out.markers_of_bone.size());
+      out.markers_of_bone.push_back(clustered[b]);
+    } else {
+      for (int m : clustered[b]) out.unused.push_back(m);
+    }
+  const int n = static_cast<int>(out.markers_of_bone.size());
+  TreeGeometry& geometry = out.geometry;
+  geometry.markers_at_rest.resize(n);
+  std::vector<Eigen::Vector3d> all_rest;
+  // A bone's markers near the rest frame: a track seen only long before or after it (a piece
+  // of a marker the labelling lost) sits where the bone was then, and its place taken as the
+  // rest pose's sent the foot's forward direction, and with it every side, astray (the
+  // synthetic gym's seed 5, a foot hidden whole twice). Far tracks only for a bone with none.
+  const int near = static_cast<int>(0.5 * (seq.rate_hz > 0 ? seq.rate_hz : 120.0));
+  for (int b = 0; b < n; ++b)
+    for (int within : {near, -1}) {
+      for (int m : out.markers_of_bone[b]) {
+        Eigen::Vector3d p;
+        if (Nearest(seq.positions[m], rest, &p, within)) {
+          geometry.markers_at_rest[b].push_back(p);
+          all_rest.push_back(p);
+        }
+      }
+      if (!geometry.markers_at_rest[b].empty()) break;
+    }
+  for (const auto& j : joints) {
+    geometry.joints.push_back({out.new_index[j.bone_a], out.new_index[j.bone_b]});
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    if (!Nearest(j.world, rest, &p)) out.undetermined_joint = true;
+    geometry.joint_at_rest.push_back(p);
+  }
+  double size = 0;
+  for (size_t a = 0; a < all_rest.size(); ++a)
+    for (size_t b = a + 1; b < all_rest.size(); ++b)
+      size = std::max(size, (all_rest[a] - all_rest[b]).norm());
+  geometry.size_m = size > 0.3 ? size : 1.7;
+  return out;
+}
+
+// The tree of the `k` kept bones hung from the root the naming chose: the parameters are
+// measured parent to child.
+BoneTree RootTree(const TemplateMatch& naming, const TreeGeometry& geometry, int k) {
+  BoneTree bt;
+  bt.parent.assign(k, -1);
+  bt.joint_of.assign(k, -1);
+  bt.names = naming.names;
+  std::vector<char> seen(k, 0);
+  bt.order.push_back(naming.root);
+  seen[naming.root] = 1;
+  for (size_t q = 0; q < bt.order.size(); ++q) {
+    const int u = bt.order[q];
+    // Children in name order so that the file is stable.
+    std::vector<std::pair<std::string, std::pair<int, int>>> kids;
+    for (size_t j = 0; j < geometry.joints.size(); ++j) {
+      const auto [a, b] = geometry.joints[j];
+      const int v = a == u ? b : (b == u ? a : -1);
+      if (v >= 0 && !seen[v]) kids.push_back({bt.names[v], {v, static_cast<int>(j)}});
+    }
+    std::sort(kids.begin(), kids.end());
+    for (const auto& [name, vj] : kids) {
+      seen[vj.first] = 1;
+      bt.parent[vj.first] = u;
+      bt.joint_of[vj.first] = vj.second;
+      bt.order.push_back(vj.first);
+    }
+  }
+  return bt;
+}
+
+// The calibration of labelled trajectories, step by step (CalibrateTrajectories runs them in
+// order): what one step finds and a later one uses. `seq` is `out.labelled`, which the steps
+// mend as they go (tracks merged, samples left out); a step that refuses returns its Status and
+// leaves `sum` as it was then, for the report.
+struct TrajectoryCalibration {
+  TrajectoryCalibration(const SkeletonCalibrationOptions& options, const std::string& source,
+                        SkeletonCalibration* out)
+      : options(options), source(source), out(*out), sum(out->summary), seq(out->labelled) {}
+
+  // Step 2: the markers that keep their distances to each other are one bone. A bone hidden
+  // whole comes back as new tracks that the clustering would take for another bone: its pieces
+  // are joined first.
+  Status ClusterIntoBones();
+  // The clusters as the evidence has them: a bone that soft tissue split is one, a track never
+  // seen with its cluster is apart, and the pieces of one marker are one track (the merged
+  // tracks are clustered afresh).
+  Status MendClusters();
+  // A track seen in a handful of frames fits any joint: no evidence of a bone, set aside.
+  void LeaveOutRareTracks();
+  // A bone of one marker has no frame to carry a joint: it takes a marker rigid with it.
+  void GiveLoneMarkersAFrame();
+  // Step 3, the structure: the lowest-cost tree of the bones, grown again while the rounds
+  // change the bones (still joints merged, markers on a joint's axis moved to the parent).
+  void GrowTree();
+  // A bone the tree left out is often one bad track rather than a body part missing: it is
+  // cleaned of another marker's samples, or split, and the tree grown again.
+  void AttachBonesLeftOut();
+  // A track whose bone is a guess is named in the warnings.
+  void WarnTracksOffTheirFrame();
+  // The joints of the tree over all frames, re-solved in local frames where a bone is not quite
+  // rigid (one-axis joints placed there too).
+  void SolveJoints();
+  // A tree that leaves body parts out is no skeleton of the actor: refused, every bone left out
+  // named.
+  Status CheckTreeFits();
+  // Step 5 comes before step 4 (the tree's root decides the bone frames): the bones of the tree
+  // at the rest frame, then their names (the humanoid template's or generic) and the root.
+  KeptBones KeepTreeBones();
+  void NameBones(KeptBones* kept);
+  // Step 4: marker offsets, bone lengths, joint types and ranges.
+  Status BuildParameters(const KeptBones& kept, const BoneTree& bt);
+  // The joints of the output and the score CalibrateBest chooses among sequences by (joint cost
+  // and bone-length inconsistency).
+  void ScoreSkeleton(const KeptBones& kept, const BoneTree& bt);
+  // The report: the warnings of every step in one list.
+  void CollectWarnings();
+
+  const SkeletonCalibrationOptions& options;
+  const std::string& source;
+  SkeletonCalibration& out;
+  SkeletonCalibrationSummary& sum;
+  const LabelledSequence& seq;
+  DistanceVariation variation;
+  // The distance std of a rigid pair before clustering (the piece merges' noise level), and the
+  // clustering's own.
+  double pair_rigid_std = 0;
+  double rigid_std = 0;
+  // Tracks merged by their partner before clustering (counted with the split tracks).
+  int by_partner = 0;
+  // The markers of each bone; indices into `grown` are indices into it.
+  std::vector<std::vector<int>> clustered;
+  double max_cost = 0;
+  GrownStructure grown;
+  // The bones in the tree, and its joints solved over all frames.
+  std::vector<char> keep;
+  std::vector<JointEstimate> solved;
+  // A marker of each bone of every joint measured for a one-axis motion, to name it at the end.
+  std::vector<std::pair<int, int>> one_axis_markers;
+  int rest = -1;
+};
+
+Status TrajectoryCalibration::ClusterIntoBones() {
+  variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone hidden whole comes back as new tracks for all its markers: join them by its shape.
+  pair_rigid_std = std::max(options.clustering.noise_floor_m,
+                            options.clustering.noise_ratio * PairNoiseLevel(variation.stddev, 0));
+  sum.merged_shape_pieces = MergePiecesByShape(variation, pair_rigid_std,
+                                               {options.split_track_radius_m}, &out.labelled);
+  if (sum.merged_shape_pieces > 0)
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone of two markers that lost one: its pieces keep one distance to the other.
+  by_partner = MergePiecesByPartner(variation, pair_rigid_std, {options.split_track_radius_m},
+                                    &out.labelled);
+  if (by_partner > 0)
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  // A bone hidden whole whose shape is symmetric: its pieces by the map that turns it least.
+  const int by_turn = MergePiecesByTurn(variation, pair_rigid_std,
+                                        {options.split_track_radius_m}, &out.labelled);
+  if (by_turn > 0) {
+    sum.merged_shape_pieces += by_turn;
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+  }
+  Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
+  if (!clusters.ok()) return clusters.status().WithContext(source);
+  const int nb = clusters->bone_count();
+  if (nb < 2)
+    return FailedPrecondition(source + ": all markers move as one rigid body; no joint "
+                                       "can be calibrated");
+  clustered = clusters->markers_of_bone;
+  return Status::Ok();
+}
+
+Status TrajectoryCalibration::MendClusters() {
+  MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+  // Tracks never seen with the rest of their cluster are on it by no evidence: apart, unless
+  // one continues another where it ended (pieces of one marker, which MergeSplitTracks joins).
+  auto continues = [&](int a, int b) {
+    return !SeenTogether(seq, a, b) && ContinuesAfterGap(seq, a, b, options.split_track_radius_m);
+  };
+  SplitClustersWithoutEvidence(variation.stddev, continues, &clustered);
+  sum.merged_split_tracks =
+      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
+  sum.merged_split_tracks +=
+      MergeTrackPiecesAcrossBones({options.split_track_radius_m}, &out.labelled, &clustered);
+  if (sum.merged_split_tracks > 0) {
+    // The pieces of a marker split the noise level and the clusters as two markers: cluster the
+    // merged tracks afresh.
+    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+    // A two-marker bone whose markers were both lost, at different times: the partner merge
+    // finds the pieces of one once the other's pieces are one track.
+    const int again_by_partner = MergePiecesByPartner(
+        variation, pair_rigid_std, {options.split_track_radius_m}, &out.labelled);
+    if (again_by_partner > 0) {
+      sum.merged_split_tracks += again_by_partner;
+      variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
+    }
+    MarkerClusteringSummary again;
+    Result<MarkerClusters> merged = ClusterMarkers(variation, options.clustering, &again);
+    // The partner merge renumbered the tracks: the clusters of before no longer name them.
+    if (again_by_partner > 0 && (!merged.ok() || merged->bone_count() < 2))
+      return FailedPrecondition(source + ": the tracks merged by their partner cluster "
+                                         "into fewer than two bones");
+    if (merged.ok() && merged->bone_count() >= 2) {
+      sum.clustering = std::move(again);
+      clustered = merged->markers_of_bone;
+      MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
+    }
+  }
+  // Counted with the split tracks (one marker seen in turns), though merged before clustering.
+  sum.merged_split_tracks += by_partner;
+  return Status::Ok();
+}
+
+void TrajectoryCalibration::LeaveOutRareTracks() {
+  SetAsideRareTracks(seq, options.clustering.min_overlap_frames, &clustered, &sum.rare_tracks);
+  if (!sum.rare_tracks.empty())
+    sum.warnings.push_back(std::to_string(sum.rare_tracks.size()) +
+                           " tracks are seen in too few frames (fewer than " +
+                           std::to_string(options.clustering.min_overlap_frames) +
+                           ") to tell which bone they move with; they are left out");
+}
+
+void TrajectoryCalibration::GiveLoneMarkersAFrame() {
+  rigid_std = std::max(options.clustering.noise_floor_m,
+                       options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  // A partner whose distance varies no more than the markers of one bone move on it (the
+  // recording's one-bone residual) is rigid enough to give a single marker a frame.
+  AbsorbIntoSingletons(variation.stddev, std::max(rigid_std, sum.clustering.one_bone_fit_m),
+                       &clustered);
+}
+
+void TrajectoryCalibration::GrowTree() {
+  max_cost = std::max(options.max_joint_cost_m,
+                      options.max_joint_cost_per_bone_fit * sum.clustering.one_bone_fit_m);
+  // The last structure grown is the one of the final bones: a round that changes them grows
+  // again (indices into `grown` are indices into `clustered`).
+  constexpr int kRounds = 3;
+  for (int round = 0;; ++round) {
+    std::vector<BoneMotion> bones;
+    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
+    grown = GrowStructure(seq, bones, options.joints, max_cost);
+    if (round == kRounds) break;
+    // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
+    // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
+    if (MergeStillJoints(seq, grown, options.min_joint_rotation_rad,
+                         options.still_joint_union_ratio, options.clustering.union_fit_frames,
+                         &clustered))
+      continue;
+    if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
+  }
+}
+
+void TrajectoryCalibration::AttachBonesLeftOut() {
+  // The bones left out are cleaned of samples far from their cheapest joint with the tree, and
+  // the structure is grown again; the bones beyond one that joins then (a forearm whose upper arm
+  // was out) are cleaned against it in the next pass.
+  for (size_t pass = 0, passes = grown.unattached.size(); pass < passes; ++pass) {
+    LabelledSequence cleaned = seq;
+    int dropped = 0;
+    for (int b : grown.unattached)
+      dropped += DropSamplesOffTheirJoint(seq, clustered, grown, b, options.joints, max_cost,
+                                          options.split_track_radius_m, &cleaned);
+    if (dropped == 0) break;
+    std::vector<BoneMotion> bones;
+    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(cleaned, markers));
+    GrownStructure g = GrowStructure(cleaned, bones, options.joints, max_cost);
+    if (g.unattached.size() >= grown.unattached.size()) break;
+    sum.samples_off_their_joint += dropped;
+    out.labelled = std::move(cleaned);
+    grown = std::move(g);
+  }
+  if (sum.samples_off_their_joint > 0)
+    sum.warnings.push_back(std::to_string(sum.samples_off_their_joint) +
+                           " samples of the tracks of bones that joined the skeleton nowhere are "
+                           "left out: they lie far from the bone's joint (a track that held "
+                           "another marker's samples)");
+  SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
+}
+
+void TrajectoryCalibration::WarnTracksOffTheirFrame() {
+  // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
+  // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
+  // it (taking it out, or into the frame it follows, made the studio's gym worse: that frame is
+  // a foot fused with its shank), but named, with the bone below whose frame it follows.
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& j : grown.joints) edges.push_back({j.bone_a, j.bone_b});
+  for (const OffFrameTrack& p : JudgeTracksOffTheirFrame(
+           seq, options.clustering, BonesBelow(static_cast<int>(clustered.size()), edges),
+           clustered)) {
+    char ratio[96];
+    std::snprintf(ratio, sizeof ratio, "%.1f times their residual there", p.ratio_here);
+    if (p.follows_bone >= 0)  // named by a track of that bone: the bones are renumbered below
+      std::snprintf(ratio + std::strlen(ratio), sizeof ratio - std::strlen(ratio),
+                    "; in the frame of track %d's bone below it %.1f",
+                    clustered[p.follows_bone].front(), p.candidates[0].ratio());
+    sum.warnings.push_back("track " + std::to_string(p.track) +
+                           " keeps its distances to the markers of its bone but does not follow "
+                           "its frame (" + ratio + "): its bone is a guess");
+  }
+}
+
+void TrajectoryCalibration::SolveJoints() {
+  const int bone_count = static_cast<int>(clustered.size());
+  keep.assign(bone_count, 0);
+  if (grown.root >= 0) keep[grown.root] = 1;
+  for (const auto& j : grown.joints) keep[j.bone_b] = 1;
+  solved = grown.joints;
+  SolveJointsInLocalFrames(seq, variation.stddev, clustered, options.joints, options.local_frames,
+                           &solved, &sum.local_frames);
+  // A marker of each bone of every joint measured for a one-axis motion, to name it at the end:
+  // the clusters are renumbered below.
+  for (const OneAxisJoint& j : sum.local_frames.one_axis.joints)
+    one_axis_markers.push_back({clustered[j.bone_a].empty() ? -1 : clustered[j.bone_a][0],
+                                clustered[j.bone_b].empty() ? -1 : clustered[j.bone_b][0]});
+  sum.sample_costs = grown.sample_costs;
+}
+
+Status TrajectoryCalibration::CheckTreeFits() {
+  const int bone_count = static_cast<int>(clustered.size());
+  // Every bone left out, for the refusal: the last one alone may be the leaf of another.
+  std::string nowhere;
+  for (int b : grown.unattached) {
+    std::string markers;
+    for (int m : clustered[b]) markers += " " + std::to_string(m);
+    double cheapest = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < bone_count; ++a)
+      if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
+    // An infinite cost is no solver failure: no joint with a bone of the tree is possible (its
+    // centre would lie more than an arm's length from the markers, or the bones share too few
+    // frames), typically because the bone that would carry it stayed out itself.
+    const std::string why =
+        std::isfinite(cheapest)
+            ? "its cheapest joint costs " + std::to_string(cheapest * 1000) + " mm, more than " +
+                  std::to_string(max_cost * 1000) + " mm"
+            : "no bone of the tree can carry it (every joint centre fitted lies out of reach of "
+              "its markers, or they share too few frames)";
+    sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
+                           " markers (labelled" + markers + ") joins the skeleton nowhere: " + why);
+    nowhere += (nowhere.empty() ? "" : "; ") + sum.warnings.back();
+  }
+  if (solved.empty())
+    return FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
+                              std::to_string(max_cost * 1000) + " mm)");
+  // A lone marker that joins nowhere is one bad track (labelling joined another marker's
+  // samples onto it), not a tree that does not fit: it is left out, warned about and listed as
+  // unused, as long as few are. A bone of several markers left out is a body part missing.
+  int lone_out = 0;
+  for (int b : grown.unattached) lone_out += clustered[b].size() == 1;
+  const bool tree_fits = lone_out == static_cast<int>(grown.unattached.size()) &&
+                         lone_out * 10 <= seq.marker_count();
+  if (!tree_fits && !options.allow_unattached_bones)
+    return FailedPrecondition(source + ": the skeleton's tree does not fit: " +
+                              std::to_string(grown.unattached.size()) + " of " +
+                              std::to_string(bone_count) + " bones join it nowhere (" + nowhere +
+                              "); a trial too short or too still to move those bones' "
+                              "joints gives this: calibrate on one that moves every joint");
+  return Status::Ok();
+}
+
+KeptBones TrajectoryCalibration::KeepTreeBones() {
+  rest = ChooseRestFrame(seq);
+  return KeepBones(seq, rest, clustered, keep, solved);
+}
+
+void TrajectoryCalibration::NameBones(KeptBones* kept) {
+  if (options.use_template) {
+    sum.naming = MatchHumanoidTemplate(static_cast<int>(kept->markers_of_bone.size()),
+                                       kept->geometry);
+    auto build = [&](const std::vector<char>& kept_bones,
+                     const std::vector<JointEstimate>& joints) {
+      return KeepBones(seq, rest, clustered, kept_bones, joints);
+    };
+    if (!sum.naming.matched)
+      FoldStrayLeafMarkers(variation.stddev, build, &keep, &clustered, &solved, kept,
+                           &sum.naming, &sum.warnings);
+  }
+  sum.unused_markers.insert(sum.unused_markers.end(), kept->unused.begin(), kept->unused.end());
+  sum.unused_markers.insert(sum.unused_markers.end(), sum.rare_tracks.begin(),
+                            sum.rare_tracks.end());
+  if (kept->undetermined_joint) sum.warnings.push_back("a joint is never determined");
+  const int k = static_cast<int>(kept->markers_of_bone.size());
+  if (!options.use_template) {
+    sum.naming = TemplateMatch{};
+    for (int b = 0; b < k; ++b) sum.naming.names.push_back("bone_" + std::to_string(b));
+    sum.naming.root = CentralBone(k, kept->geometry);
+  }
+}
+
+Status TrajectoryCalibration::BuildParameters(const KeptBones& kept, const BoneTree& bt) {
+  std::vector<std::vector<Eigen::Vector3d>> joint_world;
+  for (const auto& j : solved) joint_world.push_back(j.world);
+  SkeletonParametersOptions parameters = options.parameters;
+  Result<model::Skeleton> skeleton =
+      BuildSkeleton(seq, kept.markers_of_bone, bt, joint_world, parameters, &sum.parameters,
+                    &out.model_marker_of);
+  if (!skeleton.ok()) return skeleton.status().WithContext(source);
+  out.skeleton = std::move(skeleton.value());
+  return Status::Ok();
+}
+
+void TrajectoryCalibration::ScoreSkeleton(const KeptBones& kept, const BoneTree& bt) {
+  const std::vector<std::vector<int>>& markers_of_bone = kept.markers_of_bone;
+  const int k = static_cast<int>(markers_of_bone.size());
+  out.bone_of_marker.assign(seq.marker_count(), -1);
+  for (int b = 0; b < k; ++b)
+    for (int m : markers_of_bone[b]) out.bone_of_marker[m] = out.skeleton.FindBone(bt.names[b]);
+  double cost = 0, inconsistency = 0;
+  int lengths = 0;
+  for (int b : bt.order) {
+    if (bt.parent[b] < 0) continue;
+    const JointEstimate& j = solved[bt.joint_of[b]];
+    out.joints.push_back({bt.names[b], bt.names[bt.parent[b]], j.world, j.cost_m});
+    cost += j.cost_m;
+    const int p = bt.parent[b];
+    if (bt.parent[p] >= 0) {
+      inconsistency += LengthStd(j.world, solved[bt.joint_of[p]].world);
+      ++lengths;
+    }
+  }
+  MeasureMarkerSpread(out.labelled, out.model_marker_of, out.joints, {}, &out.skeleton);
+  sum.joint_cost_m = out.joints.empty() ? 0 : cost / out.joints.size();
+  sum.length_inconsistency_m = lengths ? inconsistency / lengths : 0;
+  sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +
+              5.0 * sum.unused_markers.size();
+}
+
+void TrajectoryCalibration::CollectWarnings() {
+  // Collect the warnings of every step.
+  for (const auto* w : {&sum.clustering.warnings, &sum.parameters.warnings})
+    sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
+  NameOneAxisJoints(out, one_axis_markers, &sum.local_frames.one_axis, &sum.warnings);
+  if (!sum.unused_markers.empty())
+    sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +
+                           " markers are on no bone of the skeleton");
+  if (!sum.naming.matched && options.use_template)
+    sum.warnings.push_back("bones not named after the humanoid template: " +
+                           (sum.naming.notes.empty() ? std::string() : sum.naming.notes.back()));
+  for (size_t b = 0; b < sum.naming.covers.size(); ++b) {
+    if (sum.naming.covers[b].empty()) continue;
+    std::string chain;
+    for (const auto& name : sum.naming.covers[b]) chain += ", " + name;
+    sum.warnings.push_back("a coarser humanoid: " + sum.naming.names[b] + " also stands for" +
+                           chain.substr(1) +
+                           " (the motion did not bend the trunk enough to tell them apart)");
+  }
+}
+
 }  // namespace
 
 Result<SkeletonCalibration> CalibrateSkeleton(const PointCloudSequence& clouds,
@@ -680,363 +1160,41 @@ Result<SkeletonCalibration> CalibrateTrajectories(LabelledSequence trajectories,
       !s.ok())
     return refuse(s);
   out.labelled = std::move(trajectories);
-  const LabelledSequence& seq = out.labelled;
-  const double motion = LargestMotion(seq);
-  if (motion < options.min_motion_m)
-    return refuse(FailedPrecondition(source + ": no motion (markers moved at most " +
-                              std::to_string(motion * 1000) +
-                              " mm): the calibration needs the joints moved through their range"));
+  if (Status s = CheckMotion(out.labelled, source, options); !s.ok()) return refuse(s);
+  TrajectoryCalibration steps(options, source, &out);
 
   // Step 2: clustering.
   Report(progress, context, "clustering markers into bones", 0.25);
-  DistanceVariation variation =
-      ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-  // A bone hidden whole comes back as new tracks for all its markers: join them by its shape.
-  const double pair_rigid_std =
-      std::max(options.clustering.noise_floor_m,
-               options.clustering.noise_ratio * PairNoiseLevel(variation.stddev, 0));
-  sum.merged_shape_pieces = MergePiecesByShape(variation, pair_rigid_std,
-                                               {options.split_track_radius_m}, &out.labelled);
-  if (sum.merged_shape_pieces > 0)
-    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-  // A bone of two markers that lost one: its pieces keep one distance to the other.
-  const int by_partner = MergePiecesByPartner(variation, pair_rigid_std,
-                                              {options.split_track_radius_m}, &out.labelled);
-  if (by_partner > 0)
-    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-  // A bone hidden whole whose shape is symmetric: its pieces by the map that turns it least.
-  const int by_turn = MergePiecesByTurn(variation, pair_rigid_std,
-                                        {options.split_track_radius_m}, &out.labelled);
-  if (by_turn > 0) {
-    sum.merged_shape_pieces += by_turn;
-    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-  }
-  Result<MarkerClusters> clusters = ClusterMarkers(variation, options.clustering, &sum.clustering);
-  if (!clusters.ok()) return refuse(clusters.status().WithContext(source));
-  const int nb = clusters->bone_count();
-  if (nb < 2)
-    return refuse(FailedPrecondition(source + ": all markers move as one rigid body; no joint "
-                                     "can be calibrated"));
+  if (Status s = steps.ClusterIntoBones(); !s.ok()) return refuse(s);
 
   // Step 3: structure and joints.
   Report(progress, context, "finding the skeleton structure", 0.35);
-  std::vector<std::vector<int>> clustered = clusters->markers_of_bone;
-  MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
-  // Tracks never seen with the rest of their cluster are on it by no evidence: apart, unless
-  // one continues another where it ended (pieces of one marker, which MergeSplitTracks joins).
-  auto continues = [&](int a, int b) {
-    return !SeenTogether(seq, a, b) && ContinuesAfterGap(seq, a, b, options.split_track_radius_m);
-  };
-  SplitClustersWithoutEvidence(variation.stddev, continues, &clustered);
-  sum.merged_split_tracks =
-      MergeSplitTracks(options.split_track_radius_m, &out.labelled, &clustered);
-  sum.merged_split_tracks +=
-      MergeTrackPiecesAcrossBones({options.split_track_radius_m}, &out.labelled, &clustered);
-  if (sum.merged_split_tracks > 0) {
-    // The pieces of a marker split the noise level and the clusters as two markers: cluster the
-    // merged tracks afresh.
-    variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-    // A two-marker bone whose markers were both lost, at different times: the partner merge
-    // finds the pieces of one once the other's pieces are one track.
-    const int again_by_partner = MergePiecesByPartner(
-        variation, pair_rigid_std, {options.split_track_radius_m}, &out.labelled);
-    if (again_by_partner > 0) {
-      sum.merged_split_tracks += again_by_partner;
-      variation = ComputeDistanceVariation(seq, options.clustering.min_overlap_frames);
-    }
-    MarkerClusteringSummary again;
-    Result<MarkerClusters> merged = ClusterMarkers(variation, options.clustering, &again);
-    // The partner merge renumbered the tracks: the clusters of before no longer name them.
-    if (again_by_partner > 0 && (!merged.ok() || merged->bone_count() < 2))
-      return refuse(FailedPrecondition(source + ": the tracks merged by their partner cluster "
-                                       "into fewer than two bones"));
-    if (merged.ok() && merged->bone_count() >= 2) {
-      sum.clustering = std::move(again);
-      clustered = merged->markers_of_bone;
-      MergeSoftTissueSplits(seq, options.clustering, &clustered, &sum.clustering);
-    }
-  }
-  // Counted with the split tracks (one marker seen in turns), though merged before clustering.
-  sum.merged_split_tracks += by_partner;
-  SetAsideRareTracks(seq, options.clustering.min_overlap_frames, &clustered, &sum.rare_tracks);
-  if (!sum.rare_tracks.empty())
-    sum.warnings.push_back(std::to_string(sum.rare_tracks.size()) +
-                           " tracks are seen in too few frames (fewer than " +
-                           std::to_string(options.clustering.min_overlap_frames) +
-                           ") to tell which bone they move with; they are left out");
-  const double rigid_std = std::max(options.clustering.noise_floor_m,
-                                    options.clustering.noise_ratio * sum.clustering.noise_std_m);
-  // A partner whose distance varies no more than the markers of one bone move on it (the
-  // recording's one-bone residual) is rigid enough to give a single marker a frame.
-  AbsorbIntoSingletons(variation.stddev, std::max(rigid_std, sum.clustering.one_bone_fit_m),
-                       &clustered);
-  const double max_cost =
-      std::max(options.max_joint_cost_m,
-               options.max_joint_cost_per_bone_fit * sum.clustering.one_bone_fit_m);
-  GrownStructure grown;
-  // The last structure grown is the one of the final bones: a round that changes them grows
-  // again (indices into `grown` are indices into `clustered`).
-  constexpr int kRounds = 3;
-  for (int round = 0;; ++round) {
-    std::vector<BoneMotion> bones;
-    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(seq, markers));
-    grown = GrowStructure(seq, bones, options.joints, max_cost);
-    if (round == kRounds) break;
-    // A marker on a joint's axis (the lateral knee marker) keeps its distances to both bones;
-    // it goes to the parent, the convention of marker sets (and anatomy: the epicondyle).
-    if (MergeStillJoints(seq, grown, options.min_joint_rotation_rad, options.still_joint_union_ratio,
-                         options.clustering.union_fit_frames, &clustered))
-      continue;
-    if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
-  }
-  // The bones left out are cleaned of samples far from their cheapest joint with the tree, and
-  // the structure is grown again; the bones beyond one that joins then (a forearm whose upper arm
-  // was out) are cleaned against it in the next pass.
-  for (size_t pass = 0, passes = grown.unattached.size(); pass < passes; ++pass) {
-    LabelledSequence cleaned = seq;
-    int dropped = 0;
-    for (int b : grown.unattached)
-      dropped += DropSamplesOffTheirJoint(seq, clustered, grown, b, options.joints, max_cost,
-                                          options.split_track_radius_m, &cleaned);
-    if (dropped == 0) break;
-    std::vector<BoneMotion> bones;
-    for (const auto& markers : clustered) bones.push_back(EstimateBoneMotion(cleaned, markers));
-    GrownStructure g = GrowStructure(cleaned, bones, options.joints, max_cost);
-    if (g.unattached.size() >= grown.unattached.size()) break;
-    sum.samples_off_their_joint += dropped;
-    out.labelled = std::move(cleaned);
-    grown = std::move(g);
-  }
-  if (sum.samples_off_their_joint > 0)
-    sum.warnings.push_back(std::to_string(sum.samples_off_their_joint) +
-                           " samples of the tracks of bones that joined the skeleton nowhere are "
-                           "left out: they lie far from the bone's joint (a track that held "
-                           "another marker's samples)");
-  SplitUnattachedBones(seq, variation.stddev, options.joints, max_cost, &clustered, &grown);
-  // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
-  // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
-  // it (taking it out, or into the frame it follows, made the studio's gym worse: that frame is
-  // a foot fused with its shank), but named, with the bone below whose frame it follows.
-  std::vector<std::pair<int, int>> edges;
-  for (const auto& j : grown.joints) edges.push_back({j.bone_a, j.bone_b});
-  for (const OffFrameTrack& p : JudgeTracksOffTheirFrame(
-           seq, options.clustering, BonesBelow(static_cast<int>(clustered.size()), edges),
-           clustered)) {
-    char ratio[96];
-    std::snprintf(ratio, sizeof ratio, "%.1f times their residual there", p.ratio_here);
-    if (p.follows_bone >= 0)  // named by a track of that bone: the bones are renumbered below
-      std::snprintf(ratio + std::strlen(ratio), sizeof ratio - std::strlen(ratio),
-                    "; in the frame of track %d's bone below it %.1f",
-                    clustered[p.follows_bone].front(), p.candidates[0].ratio());
-    sum.warnings.push_back("track " + std::to_string(p.track) +
-                           " keeps its distances to the markers of its bone but does not follow "
-                           "its frame (" + ratio + "): its bone is a guess");
-  }
-  const int bone_count = static_cast<int>(clustered.size());
-  std::vector<char> keep(bone_count, 0);
-  if (grown.root >= 0) keep[grown.root] = 1;
-  for (const auto& j : grown.joints) keep[j.bone_b] = 1;
-  std::vector<JointEstimate> solved = grown.joints;
-  SolveJointsInLocalFrames(seq, variation.stddev, clustered, options.joints, options.local_frames,
-                           &solved, &sum.local_frames);
-  // A marker of each bone of every joint measured for a one-axis motion, to name it at the end:
-  // the clusters are renumbered below.
-  std::vector<std::pair<int, int>> one_axis_markers;
-  for (const OneAxisJoint& j : sum.local_frames.one_axis.joints)
-    one_axis_markers.push_back({clustered[j.bone_a].empty() ? -1 : clustered[j.bone_a][0],
-                                clustered[j.bone_b].empty() ? -1 : clustered[j.bone_b][0]});
-  sum.sample_costs = grown.sample_costs;
-  // Every bone left out, for the refusal: the last one alone may be the leaf of another.
-  std::string nowhere;
-  for (int b : grown.unattached) {
-    std::string markers;
-    for (int m : clustered[b]) markers += " " + std::to_string(m);
-    double cheapest = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < bone_count; ++a)
-      if (keep[a]) cheapest = std::min(cheapest, grown.cost[a][b]);
-    // An infinite cost is no solver failure: no joint with a bone of the tree is possible (its
-    // centre would lie more than an arm's length from the markers, or the bones share too few
-    // frames), typically because the bone that would carry it stayed out itself.
-    const std::string why =
-        std::isfinite(cheapest)
-            ? "its cheapest joint costs " + std::to_string(cheapest * 1000) + " mm, more than " +
-                  std::to_string(max_cost * 1000) + " mm"
-            : "no bone of the tree can carry it (every joint centre fitted lies out of reach of "
-              "its markers, or they share too few frames)";
-    sum.warnings.push_back("a bone of " + std::to_string(clustered[b].size()) +
-                           " markers (labelled" + markers + ") joins the skeleton nowhere: " + why);
-    nowhere += (nowhere.empty() ? "" : "; ") + sum.warnings.back();
-  }
-  if (solved.empty())
-    return refuse(FailedPrecondition(source + ": no two bones share a joint (joint costs above " +
-                                     std::to_string(max_cost * 1000) + " mm)"));
-  // A lone marker that joins nowhere is one bad track (labelling joined another marker's
-  // samples onto it), not a tree that does not fit: it is left out, warned about and listed as
-  // unused, as long as few are. A bone of several markers left out is a body part missing.
-  int lone_out = 0;
-  for (int b : grown.unattached) lone_out += clustered[b].size() == 1;
-  const bool tree_fits = lone_out == static_cast<int>(grown.unattached.size()) &&
-                         lone_out * 10 <= seq.marker_count();
-  if (!tree_fits && !options.allow_unattached_bones)
-    return refuse(FailedPrecondition(source + ": the skeleton's tree does not fit: " +
-                                     std::to_string(grown.unattached.size()) + " of " +
-                                     std::to_string(bone_count) + " bones join it nowhere (" +
-                                     nowhere +
-                                     "); a trial too short or too still to move those bones' "
-                                     "joints gives this: calibrate on one that moves every joint"));
+  if (Status s = steps.MendClusters(); !s.ok()) return refuse(s);
+  steps.LeaveOutRareTracks();
+  steps.GiveLoneMarkersAFrame();
+  steps.GrowTree();
+  steps.AttachBonesLeftOut();
+  steps.WarnTracksOffTheirFrame();
+  steps.SolveJoints();
+  if (Status s = steps.CheckTreeFits(); !s.ok()) return refuse(s);
   Report(progress, context, "solved joint centres over all frames", 0.85);
 
   // Bones kept, renumbered 0..k-1, and their geometry at the rest frame (step 5 comes first:
   // the tree's root decides the bone frames).
-  const int rest = ChooseRestFrame(seq);
-  struct Kept {
-    std::vector<int> new_index;
-    std::vector<std::vector<int>> markers_of_bone;
-    std::vector<int> unused;
-    TreeGeometry geometry;
-    bool undetermined_joint = false;
-  };
-  auto build = [&](const std::vector<char>& kept_bones, const std::vector<JointEstimate>& joints) {
-    Kept out;
-    out.new_index.assign(bone_count, -1);
-    for (int b = 0; b < bone_count; ++b)
-      if (kept_bones[b]) {
-        out.new_index[b] = static_cast<int>(out.markers_of_bone.size());
-        out.markers_of_bone.push_back(clustered[b]);
-      } else {
-        for (int m : clustered[b]) out.unused.push_back(m);
-      }
-    const int n = static_cast<int>(out.markers_of_bone.size());
-    TreeGeometry& geometry = out.geometry;
-    geometry.markers_at_rest.resize(n);
-    std::vector<Eigen::Vector3d> all_rest;
-    // A bone's markers near the rest frame: a track seen only long before or after it (a piece
-    // of a marker the labelling lost) sits where the bone was then, and its place taken as the
-    // rest pose's sent the foot's forward direction, and with it every side, astray (the
-    // synthetic gym's seed 5, a foot hidden whole twice). Far tracks only for a bone with none.
-    const int near = static_cast<int>(0.5 * (seq.rate_hz > 0 ? seq.rate_hz : 120.0));
-    for (int b = 0; b < n; ++b)
-      for (int within : {near, -1}) {
-        for (int m : out.markers_of_bone[b]) {
-          Eigen::Vector3d p;
-          if (Nearest(seq.positions[m], rest, &p, within)) {
-            geometry.markers_at_rest[b].push_back(p);
-            all_rest.push_back(p);
-          }
-        }
-        if (!geometry.markers_at_rest[b].empty()) break;
-      }
-    for (const auto& j : joints) {
-      geometry.joints.push_back({out.new_index[j.bone_a], out.new_index[j.bone_b]});
-      Eigen::Vector3d p = Eigen::Vector3d::Zero();
-      if (!Nearest(j.world, rest, &p)) out.undetermined_joint = true;
-      geometry.joint_at_rest.push_back(p);
-    }
-    double size = 0;
-    for (size_t a = 0; a < all_rest.size(); ++a)
-      for (size_t b = a + 1; b < all_rest.size(); ++b)
-        size = std::max(size, (all_rest[a] - all_rest[b]).norm());
-    geometry.size_m = size > 0.3 ? size : 1.7;
-    return out;
-  };
-  Kept kept = build(keep, solved);
+  KeptBones kept = steps.KeepTreeBones();
   Report(progress, context, "naming bones", 0.87);
-  if (options.use_template) {
-    sum.naming = MatchHumanoidTemplate(static_cast<int>(kept.markers_of_bone.size()),
-                                       kept.geometry);
-    if (!sum.naming.matched)
-      FoldStrayLeafMarkers(variation.stddev, build, &keep, &clustered, &solved, &kept,
-                           &sum.naming, &sum.warnings);
-  }
-  sum.unused_markers.insert(sum.unused_markers.end(), kept.unused.begin(), kept.unused.end());
-  sum.unused_markers.insert(sum.unused_markers.end(), sum.rare_tracks.begin(),
-                            sum.rare_tracks.end());
-  if (kept.undetermined_joint) sum.warnings.push_back("a joint is never determined");
-  const std::vector<std::vector<int>>& markers_of_bone = kept.markers_of_bone;
-  const TreeGeometry& geometry = kept.geometry;
-  const int k = static_cast<int>(markers_of_bone.size());
-  if (!options.use_template) {
-    sum.naming = TemplateMatch{};
-    for (int b = 0; b < k; ++b) sum.naming.names.push_back("bone_" + std::to_string(b));
-    sum.naming.root = CentralBone(k, geometry);
-  }
-
+  steps.NameBones(&kept);
   // Root the tree.
-  BoneTree bt;
-  bt.parent.assign(k, -1);
-  bt.joint_of.assign(k, -1);
-  bt.names = sum.naming.names;
-  std::vector<char> seen(k, 0);
-  bt.order.push_back(sum.naming.root);
-  seen[sum.naming.root] = 1;
-  for (size_t q = 0; q < bt.order.size(); ++q) {
-    const int u = bt.order[q];
-    // Children in name order so that the file is stable.
-    std::vector<std::pair<std::string, std::pair<int, int>>> kids;
-    for (size_t j = 0; j < geometry.joints.size(); ++j) {
-      const auto [a, b] = geometry.joints[j];
-      const int v = a == u ? b : (b == u ? a : -1);
-      if (v >= 0 && !seen[v]) kids.push_back({bt.names[v], {v, static_cast<int>(j)}});
-    }
-    std::sort(kids.begin(), kids.end());
-    for (const auto& [name, vj] : kids) {
-      seen[vj.first] = 1;
-      bt.parent[vj.first] = u;
-      bt.joint_of[vj.first] = vj.second;
-      bt.order.push_back(vj.first);
-    }
-  }
-  std::vector<std::vector<Eigen::Vector3d>> joint_world;
-  for (const auto& j : solved) joint_world.push_back(j.world);
+  const BoneTree bt =
+      RootTree(sum.naming, kept.geometry, static_cast<int>(kept.markers_of_bone.size()));
 
   // Step 4: parameters.
   Report(progress, context, "computing skeleton parameters", 0.9);
-  SkeletonParametersOptions parameters = options.parameters;
-  Result<model::Skeleton> skeleton =
-      BuildSkeleton(seq, markers_of_bone, bt, joint_world, parameters, &sum.parameters,
-                    &out.model_marker_of);
-  if (!skeleton.ok()) return refuse(skeleton.status().WithContext(source));
-  out.skeleton = std::move(skeleton.value());
+  if (Status s = steps.BuildParameters(kept, bt); !s.ok()) return refuse(s);
+  steps.ScoreSkeleton(kept, bt);
 
-  out.bone_of_marker.assign(seq.marker_count(), -1);
-  for (int b = 0; b < k; ++b)
-    for (int m : markers_of_bone[b]) out.bone_of_marker[m] = out.skeleton.FindBone(bt.names[b]);
-  double cost = 0, inconsistency = 0;
-  int lengths = 0;
-  for (int b : bt.order) {
-    if (bt.parent[b] < 0) continue;
-    const JointEstimate& j = solved[bt.joint_of[b]];
-    out.joints.push_back({bt.names[b], bt.names[bt.parent[b]], j.world, j.cost_m});
-    cost += j.cost_m;
-    const int p = bt.parent[b];
-    if (bt.parent[p] >= 0) {
-      inconsistency += LengthStd(j.world, solved[bt.joint_of[p]].world);
-      ++lengths;
-    }
-  }
-  MeasureMarkerSpread(out.labelled, out.model_marker_of, out.joints, {}, &out.skeleton);
-  sum.joint_cost_m = out.joints.empty() ? 0 : cost / out.joints.size();
-  sum.length_inconsistency_m = lengths ? inconsistency / lengths : 0;
-  sum.score = 1000 * (sum.joint_cost_m + sum.length_inconsistency_m) +
-              5.0 * sum.unused_markers.size();
-  // Collect the warnings of every step.
-  for (const auto* w : {&sum.clustering.warnings, &sum.parameters.warnings})
-    sum.warnings.insert(sum.warnings.end(), w->begin(), w->end());
-  NameOneAxisJoints(out, one_axis_markers, &sum.local_frames.one_axis, &sum.warnings);
-  if (!sum.unused_markers.empty())
-    sum.warnings.push_back(std::to_string(sum.unused_markers.size()) +
-                           " markers are on no bone of the skeleton");
-  if (!sum.naming.matched && options.use_template)
-    sum.warnings.push_back("bones not named after the humanoid template: " +
-                           (sum.naming.notes.empty() ? std::string() : sum.naming.notes.back()));
-  for (size_t b = 0; b < sum.naming.covers.size(); ++b) {
-    if (sum.naming.covers[b].empty()) continue;
-    std::string chain;
-    for (const auto& name : sum.naming.covers[b]) chain += ", " + name;
-    sum.warnings.push_back("a coarser humanoid: " + sum.naming.names[b] + " also stands for" +
-                           chain.substr(1) +
-                           " (the motion did not bend the trunk enough to tell them apart)");
-  }
+  // The report.
+  steps.CollectWarnings();
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   Report(progress, context, "done", 1.0);
   return out;

@@ -647,11 +647,21 @@ TEST(MarkerLabellingFragmentCap, GrowsWithTheTakeWithinABound) {
 // The studio's bodies (studio_cases.h: wobble, noise, occlusion, no ghosts) on the gym motion
 // stretched to 60 s (each joint group swings 3.6 times as slowly), against the same at 20 s.
 // Every fragment is considered (at 60 s the Full41 bodies keep 1654-1670, above the 1500 once
-// kept whatever the take's length). Not met (2026-12-15, tracks for markers, purity, 20 -> 60 s):
-// Full41Seed1 45 -> 46 for 41, 1.00000 -> 0.98478 (0.98060 with 1500 fragments kept);
-// NoLeftArmSeed5 35 -> 38 for 35, 1.00000 -> 0.98634; NoRightLegSeed6 36 -> 36 for 34, 0.99587 ->
-// 0.98405: mirror pairs swapped (the head band's left and right markers, the shoulders, the
-// wrist pair), see BENCHMARKS.md.
+// kept whatever the take's length). Not met (2026-12-25, tracks for markers, purity, 20 -> 60 s):
+// Full41Seed1 45 -> 46 for 41, 1.00000 -> 0.98383; NoLeftArmSeed5 35 -> 38 for 35, 1.00000 ->
+// 0.98641; NoRightLegSeed6 36 -> 36 for 34, 0.99592 -> 0.98373: mirror pairs swapped (the head
+// band's left and right markers, the shoulders, the wrist pair), see BENCHMARKS.md. Traced
+// against the truth (2026-12-25): every first wrong join is a rigidity join by one to three
+// partners on other bones that held still (an elbow, feet, shins, the pelvis, 0.5-1.7 m from the
+// marker, 14-90 shared frames), whose distances barely change with a sideways step of the
+// pair's separation (15 cm seen from 1.6 m: 7 mm, within the join tolerance); NoLeftArmSeed5's
+// later RBHD/LBHD join by RMT5 and RSHN fits them at 1.8 mm where RBHD's own later track fits
+// at 6.9 mm (they were never rigid with it). In Full41Seed1 and NoLeftArmSeed5 the first one
+// was made on evidence gathered at the start of its round that clearly contradicted it by the
+// time it was made (a partner's track joined meanwhile). Partners on other bones also carry most
+// right joins (83 % of their supporting partners at 60 s, 80 % at 20 s), so neither refusing
+// such stale joins, a range test on the pair's relative position nor a rival compared in the
+// same frames kept the 20 s figures (BENCHMARKS.md).
 struct StudioLengthCase {
   int body;
   double seconds;

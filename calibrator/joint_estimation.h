@@ -17,7 +17,9 @@
 // bone, each step the cheapest joint on ~20 frames chosen to span the pair's relative motion, a
 // bone of one or two markers given a frame by its joint centre (a virtual marker) so that it can
 // be a parent; each joint then solved over all frames with Ceres (Huber loss), initialised from
-// the samples. FindStructure is the plain minimum spanning tree over all pairs' costs.
+// the samples. A leaf joint between a rigid bone and a sparse one (an ankle, a wrist) is then
+// solved again with the rigid bone's frame noise (frame_noise_joint.h). FindStructure is the plain
+// minimum spanning tree over all pairs' costs.
 #pragma once
 
 #include <Eigen/Core>

@@ -568,33 +568,35 @@ TEST(CalibratorStudioNoWobble, ModelJointCentresFromTrajectories) {
 
 // Not met, and beyond what this motion allows every estimator measured (joint_bound_test.cc). The
 // model's joint centres (MeasureModel: each relative to its bone's markers at their rest offsets,
-// the calibration's product) are 5.0-7.0 mm RMS from the truth's (Full41Seed1 5.8, Seed2 7.0, Seed3
-// 5.0, NoLeftArmSeed5 5.7, NoRightLegSeed6 5.4, measured again 2026-12-15) and the worst
-// joint-to-joint length is off 1.7-3.1 % (the shins: the ankle along the shin), instead of 3 mm
-// and 1 %. Per joint (in the parent's / child's frame): neck, shoulders 1-3 mm, elbows 1-4,
-// spine 2-5, hips 2-10 / 2-14, wrists 2-11, knees 2-13 / 6-16 (the shin's frame carries its
-// ankle), ankles 2-15 mm. The bound: bone frames fitted to the markers at the truth's own
+// the calibration's product) are 4.9-6.8 mm RMS from the truth's (Full41Seed1 5.6, Seed2 6.8, Seed3
+// 4.9, NoLeftArmSeed5 5.6, NoRightLegSeed6 5.8, measured again 2026-12-25, with the ankles and
+// wrists solved with their frame's noise (frame_noise_joint.h); 5.8, 7.0, 5.0, 5.7, 5.4 before) and
+// the worst joint-to-joint length is off 1.7-2.7 % (the shins: the ankle along the shin), instead
+// of 3 mm and 1 %. Per joint (in the parent's / child's frame, before): neck, shoulders 1-3 mm,
+// elbows 1-4, spine 2-5, hips 2-10 / 2-14, wrists 2-11, knees 2-13 / 6-16 (the shin's frame carries
+// its ankle), ankles 2-15 mm. The bound: bone frames fitted to the markers at the truth's own
 // offsets, the neighbouring joints exact, the best of eight estimators chosen per joint with
-// hindsight, averaged over 16 fresh draws of the same 2 mm soft tissue on the same motion, is
-// 5.3, 5.5, 4.0, 4.0, 3.8 mm RMS over the joints: the ankles (0.13-0.16 rad about their main
-// axis, 0.06-0.09 about the next, held still 85 % of the take) 4.1-12.5 mm, the one-marker
-// hands 5.1-12.8 mm, everything else 1.1-4.5 mm (Cramer-Rao, linearised, the wobble's
-// correlation time counted: ankles 1.8-6.8 mm, overall 2.8-5.0 mm with the hands at the best
-// estimator's figure). Per frame (the joint from the wobbling
-// markers of each frame, the tracker's figure) 5.5-6.6 mm. Without wobble 0.44 mm, <= 0.22 %.
-// The hip and knee of a two-marker thigh solved together (tried 2026-12-15, not kept) gave 5.90,
-// 6.59, 4.80, 6.98, 4.85 mm and 1.7-2.6 %: no better (BENCHMARKS.md).
+// hindsight, averaged over 16 fresh draws of the same 2 mm soft tissue on the same motion, is 5.3,
+// 5.5, 4.0, 4.0, 3.8 mm RMS over the joints: the ankles (0.13-0.16 rad about their main axis,
+// 0.06-0.09 about the next, held still 85 % of the take) 4.1-12.5 mm, the one-marker hands 5.1-12.8
+// mm, everything else 1.1-4.5 mm (Cramer-Rao, linearised, the wobble's correlation time counted:
+// ankles 1.8-6.8 mm, overall 2.8-5.0 mm with the hands at the best estimator's figure). Per frame
+// (the joint from the wobbling markers of each frame, the tracker's figure) 5.5-6.6 mm. Without
+// wobble 0.44 mm, <= 0.22 %. The hip and knee of a two-marker thigh solved together (tried
+// 2026-12-15, not kept) gave 5.90, 6.59, 4.80, 6.98, 4.85 mm and 1.7-2.6 %: no better
+// (BENCHMARKS.md).
 TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
   ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
   EXPECT_LT(model_.joint_rms_m, 0.003) << "per frame " << accuracy_.joint_rms_m * 1000 << " mm";
   EXPECT_LT(accuracy_.worst_length_error, 0.01);
 }
 
-// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-15 night, after a
-// lone marker's piece inside a gap of its track was joined to it): the truth's tree for
-// Full41Seed1, Seed3, NoLeftArmSeed5 and NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on
-// the wrong bone Full41Seed1 0, Seed2 4, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint
-// RMS 8.7, 10.3, 5.4, 4.9, 16.9 mm; worst length 3.8, 5.4, 2.5, 2.2, 3.2 %. Seed3 was refused ("3
+// Not met: the whole pipeline from shuffled clouds (measured again 2026-12-25, after the ankles
+// and wrists were solved with their frame's noise): the truth's tree for Full41Seed1, Seed3,
+// NoLeftArmSeed5 and NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on the wrong bone
+// Full41Seed1 0, Seed2 4, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 8.5, 9.6,
+// 5.4, 4.8, 16.5 mm (8.7, 10.3, 5.4, 4.9, 16.9 before); worst length 3.8, 2.5, 2.6, 2.2, 2.9 %
+// (3.8, 5.4, 2.5, 2.2, 3.2). Seed3 was refused ("3
 // of 15 bones join it nowhere"): over frames 675-718 the left arm's tracks held the right arm's
 // markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1 lacked
 // the LeftHand until the labelling joined LFIN's wrist-turn piece into its track's gap. Seed2:
@@ -633,10 +635,10 @@ INSTANTIATE_TEST_SUITE_P(
 // An upper body (no legs): the trunk is a chain pelvis - chest - head whose two ends are both
 // leaves, so the structure allows either end as the Hips; the template's trunk-order term (the
 // arms' joints two thirds of the way from the pelvis's markers to the head's) names them. From the
-// truth's trajectories (2026-12-15): the truth's tree and names, no marker on a wrong bone, joints
-// 3.6 mm RMS per frame (model 2.2 mm), worst length 2.5 % (LeftHand; the test of joints and lengths
-// stays disabled for every body). From the clouds (2026-12-15 evening) the same tree and names, no
-// marker on a wrong bone, model joints 2.2 mm, worst length 2.2 %: the RELB track held 25 LELB
+// truth's trajectories (2026-12-25): the truth's tree and names, no marker on a wrong bone, joints
+// 3.5 mm RMS per frame (model 2.0 mm), worst length 2.3 % (LeftHand; the test of joints and lengths
+// stays disabled for every body). From the clouds (2026-12-25) the same tree and names, no
+// marker on a wrong bone, model joints 2.0 mm, worst length 2.1 %: the RELB track held 25 LELB
 // samples (frames 2375-2399), which refused it ("3 of 9 bones join it nowhere") until
 // DropSamplesOffTheirJoint left them out. It had come as one bone of 11 markers (pelvis and chest)
 // named Hips with a 3-marker LeftUpperLeg on it (29 markers on a wrong bone); the naming now gives
@@ -649,21 +651,24 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(StudioCase{"UpperSeed4", 4, "upper", 0}),
     [](const ::testing::TestParamInfo<StudioCase>& info) { return info.param.name; });
 
-// The same bodies, seeds, wobble and noise on the gym motion made longer (StudioCase::seconds:
-// each joint group swings over the same range, 2.3, 3.6 and 5.4 times as slowly, so that more of
-// the wobble's cycles fall on each pose): does the calibration reach the goal when the motion
-// carries more information? A fixture of its own, so that the 20 s tests above do not run again
-// on every length. From the truth's trajectories (2026-12-15, BENCHMARKS.md): model joint RMS at
-// 20 / 40 / 60 / 90 s 5.8 / refused / 2.2 / 2.3 mm (Full41Seed1), 7.0 / 2.5 / 2.9 / 2.8 (Seed2),
-// 5.0 / 3.7 / 2.8 / 2.4 (Seed3), 5.7 / 4.2 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
+// The same bodies, seeds, wobble and noise on the gym motion made longer (StudioCase::seconds: each
+// joint group swings over the same range, 2.3, 3.6 and 5.4 times as slowly, so that more of the
+// wobble's cycles fall on each pose): does the calibration reach the goal when the motion carries
+// more information? A fixture of its own, so that the 20 s tests above do not run again on every
+// length. From the truth's trajectories (2026-12-15, BENCHMARKS.md): model joint RMS at 20 / 40 /
+// 60 / 90 s 5.8 / refused / 2.2 / 2.3 mm (Full41Seed1), 7.0 / 2.5 / 2.9 / 2.8 (Seed2), 5.0 / 3.7 /
+// 2.8 / 2.4 (Seed3), 5.7 / 4.2 / 3.9 / 2.4 (NoLeftArmSeed5), 5.4 / 4.0 / 2.7 / 2.2
 // (NoRightLegSeed6); worst length at 90 s 0.87, 1.41, 1.61, 1.00, 0.73 %: the shins, whose ankle
-// stays 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, where every
-// other joint keeps converging. At 40 s Seed1 is refused (the right leg clustered as RKNE with
-// RSHN and RANK with the foot's three: those two bones join nowhere). NoLeftArmSeed5's right hip,
-// swung mostly about one axis (22.8 deg RMS, 5.3 about the next), was moved 96 mm along it by the
-// one-axis rule (34.1 mm) until a move that raises the joint's cost more than 2.5 times (here
-// 3.3) was refused (one_axis_joints.h). From the clouds the pipeline breaks down at 60 s (see
-// DISABLED_LongerMotionCloudsSkeleton's figures).
+// stayed 4-6 mm off (1-5 mm distal and 1-3 mm lateral in the shin's frame) from 60 s on, pulled
+// towards the foot's markers by the soft tissue turning the foot's frame (errors in the variables).
+// Solved with that frame's noise (frame_noise_joint.h, 2026-12-25), at 90 s: 1.84, 1.91, 1.97,
+// 1.97, 1.55 mm, worst length 0.85, 1.06, 1.19, 0.97, 0.42 % (Seed2's right forearm, Seed3's left
+// shin: its ankle 3.2 mm distal, its knee 1.5 mm proximal). At 40 s Seed1 is refused (the right leg
+// clustered as RKNE with RSHN and RANK with the foot's three: those two bones join nowhere).
+// NoLeftArmSeed5's right hip, swung mostly about one axis (22.8 deg RMS, 5.3 about the next), was
+// moved 96 mm along it by the one-axis rule (34.1 mm) until a move that raises the joint's cost
+// more than 2.5 times (here 3.3) was refused (one_axis_joints.h). From the clouds the pipeline
+// breaks down at 60 s (see DISABLED_LongerMotionCloudsSkeleton's figures).
 class CalibratorStudioLonger : public CalibratorStudio {};
 
 TEST_P(CalibratorStudioLonger, DISABLED_LongerMotionJointsAndLengths) {
@@ -704,9 +709,10 @@ INSTANTIATE_TEST_SUITE_P(GymLonger, CalibratorStudioLonger,
                          ::testing::ValuesIn(LongerStudioCases({40, 60, 90})), LongerCaseName);
 
 // The joint-centre goal met: on the 90 s gym motion the model's joints are within 3 mm RMS of the
-// truth's on every body (2026-12-15: 2.30, 2.82, 2.45, 2.40, 2.22 mm), the tree and every
-// marker's bone right, from the truth's trajectories (4-9 s each). The lengths are not (the
-// shins, 0.7-1.6 %: DISABLED_LongerMotionJointsAndLengths).
+// truth's on every body (2026-12-25: 1.84, 1.91, 1.97, 1.97, 1.55 mm; 2.30, 2.82, 2.45, 2.40,
+// 2.22 before the ankles and wrists were solved with their frame's noise), the tree and every
+// marker's bone right, from the truth's trajectories (4-9 s each). The lengths are not on two of
+// five (0.42-1.19 %: DISABLED_LongerMotionJointsAndLengths).
 class CalibratorStudioNinetySeconds : public CalibratorStudio {};
 
 TEST_P(CalibratorStudioNinetySeconds, ModelJointCentresWithinThreeMillimetres) {

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <limits>
 
+#include "calibrator/point_prior.h"
+
 namespace mocap::calibrator {
 namespace {
 
@@ -46,17 +48,6 @@ struct SparseMarkerResidual {
     return true;
   }
   Eigen::Vector3d seen_;
-};
-
-struct StayResidual {
-  StayResidual(const Eigen::Vector3d& at, double weight) : at_(at), w_(weight) {}
-  template <typename T>
-  bool operator()(const T* p, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = T(w_) * (p[k] - T(at_[k]));
-    return true;
-  }
-  Eigen::Vector3d at_;
-  double w_;
 };
 
 // The centre's covariance, each frame's correction eliminated (the Schur complement of the
@@ -150,8 +141,8 @@ FrameNoiseJoint SolveJointWithFrameNoise(const LabelledSequence& s, const BoneMo
   }
   // The direction a hinge leaves free stays where the solve with exact frames put it (that solve's
   // own weak prior placed it); every other direction is the data's.
-  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<StayResidual, 3, 3>(new StayResidual(
-                               centre, o.prior_weight * std::sqrt(double(out.frames_used)))),
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual(
+                               centre, o.prior_weight * std::sqrt(static_cast<double>(out.frames_used)))),
                            nullptr, out.centre.data());
   ordering->AddElementToGroup(out.centre.data(), 1);
   for (double& r : out.radius)

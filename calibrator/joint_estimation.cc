@@ -11,6 +11,7 @@
 #include <random>
 
 #include "calibrator/frame_noise_joint.h"
+#include "calibrator/point_prior.h"
 #include "services/model/kinematics.h"
 
 namespace mocap::calibrator {
@@ -55,17 +56,6 @@ struct DistanceResidual {
     return true;
   }
   Eigen::Vector3d x_;
-};
-
-struct PriorResidual {
-  PriorResidual(const Eigen::Vector3d& target, double weight) : target_(target), w_(weight) {}
-  template <typename T>
-  bool operator()(const T* p, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = T(w_) * (p[k] - T(target_[k]));
-    return true;
-  }
-  Eigen::Vector3d target_;
-  double w_;
 };
 
 // Markers of `bone` seen in frame f.

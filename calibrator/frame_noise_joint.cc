@@ -141,8 +141,9 @@ FrameNoiseJoint SolveJointWithFrameNoise(const LabelledSequence& s, const BoneMo
   }
   // The direction a hinge leaves free stays where the solve with exact frames put it (that solve's
   // own weak prior placed it); every other direction is the data's.
-  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual(
-                               centre, o.prior_weight * std::sqrt(static_cast<double>(out.frames_used)))),
+  const double weight = o.prior_weight * std::sqrt(static_cast<double>(out.frames_used));
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(
+                               new PriorResidual(centre, weight)),
                            nullptr, out.centre.data());
   ordering->AddElementToGroup(out.centre.data(), 1);
   for (double& r : out.radius)

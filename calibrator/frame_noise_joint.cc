@@ -62,6 +62,7 @@ Eigen::Matrix3d CentreCovariance(ceres::Problem* problem, const std::vector<doub
   ceres::CRSMatrix jacobian;
   if (!problem->Evaluate(eval, &cost, nullptr, nullptr, &jacobian))
     return Eigen::Matrix3d::Constant(std::numeric_limits<double>::infinity());
+  // The constants' columns come first: the centre's three, then one per distance.
   const int g = 3 + static_cast<int>(constants.size()) - 1;
   using Local = Eigen::Matrix<double, 6, 1>;
   Eigen::MatrixXd information = Eigen::MatrixXd::Zero(g, g);
@@ -174,7 +175,10 @@ FrameNoiseJoint SolveJointWithFrameNoise(const LabelledSequence& s, const BoneMo
   // fit knows the bone's origin (the marker fit's RMS over the root of the marker count): where
   // the joint's motion barely shows through the frame's noise (the studio's 20 s gym, an ankle
   // whose labelled tracks lost the frames of its widest turns), the correction is itself noise
-  // (12 mm there, 5 standard deviations of this estimate) and the fit with exact frames stays.
+  // and the fit with exact frames stays. There it was 12.8 mm against 3.0 from the truth's
+  // trajectories of the same take, standard deviations 1.9 and 2.2 mm against a 1.1 mm limit:
+  // those take the soft tissue for white noise, and its cycles of 0.4-3 s make it worth fewer
+  // frames, so they are a lower bound and the limit is no significance test.
   const double limit = rigid.fit_rms_m / std::sqrt(static_cast<double>(rigid.markers.size()));
   const Eigen::Vector3d shift = out.centre - centre;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(out.centre_covariance);

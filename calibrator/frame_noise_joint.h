@@ -4,13 +4,15 @@
 //
 // Solved with the rigid bone's fitted frame taken as exact (joint_estimation.h), the frame's own
 // noise, a turn about its markers' centroid (three markers a hand's breadth apart, 2 mm of
-// wobble each: about 0.04 rad), reads as motion of the joint, and the centre is pulled towards
+// wobble each: some 0.02-0.04 rad), reads as motion of the joint, and the centre is pulled towards
 // that centroid: errors in the variables. On the studio's 90 s gym motion that left the ankles
 // 3-6 mm off, distal and lateral, towards the foot's markers, whatever the motion's length. Here
 // each frame's pose of the rigid bone is free about its fit, held there by the bone's own
 // markers with the same weight as the distances: the centre and distances that best explain every
-// marker under equal noise on each. The correction is kept only along the directions the data
-// determine (see SolveJointWithFrameNoise).
+// marker under equal noise on each. The correction is kept only along the directions where it
+// is known better than one frame's fit knows the bone's origin (SolveJointWithFrameNoise). A joint
+// that barely turns is beyond it: on a foot turning 0.01 rad the solve stays 45 mm off, towards
+// the foot's markers, as sure of itself as on a turning one (BENCHMARKS.md).
 #pragma once
 
 #include <vector>

@@ -142,7 +142,7 @@ const JointEstimate* DistalJoint(const std::vector<JointEstimate>& joints,
 // Sums over the frames of a joint turned about the axis `u` (in the parent's frame) that place
 // it on that axis.
 struct AxisSums {
-  // The centre in a's frame (summed, then the mean), and the offset of the far end from it
+  // The centre in a's frame (the mean over the frames), and the offset of the far end from it
   // along the axis (summed).
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   double along = 0;
@@ -168,35 +168,35 @@ AxisSums SumAlongAxis(const LabelledSequence& sequence, const BoneMotion& fa,
     s.along += u.dot(a_from_world * far);
     ++s.n_along;
   }
+  if (s.n_centre > 0) s.centre /= s.n_centre;
   return s;
 }
 
-// The move of the centre along the axis that puts the far end in its plane (the centre in
-// `sums` made the mean first). A joint whose centre the data fix is no joint left free along
-// its axis: `measured` is then no longer one-axis, and the move is not made.
+// The move of the centre along the axis that puts the far end in its plane. A joint whose
+// centre the data fix is no joint left free along its axis: `measured` is then no longer
+// one-axis, and the move is not made.
 double ShiftAlongAxis(const LabelledSequence& sequence, const BoneMotion& fa,
                       const std::vector<int>& child_markers, const Eigen::Vector3d& u,
-                      const OneAxisJointOptions& options, AxisSums* sums,
+                      const OneAxisJointOptions& options, const AxisSums& sums,
                       OneAxisJoint* measured) {
-  if (measured->one_axis && sums->n_centre >= options.min_frames) {
-    sums->centre /= sums->n_centre;
+  if (measured->one_axis && sums.n_centre >= options.min_frames) {
     // Only where the data leave the centre free, as a hinge's: a knee that also turned about
     // its other axes (CMU 85_12's left knee, 0.66) has its place along the axis fixed by them,
     // and moving it there (46 mm) raised its joint cost from 5.1 to 12.7 mm.
     Eigen::Vector3d free_direction;
-    measured->freedom = FreeDirection(sequence, fa, child_markers, sums->centre, &free_direction);
+    measured->freedom = FreeDirection(sequence, fa, child_markers, sums.centre, &free_direction);
     if (measured->freedom < 0 || measured->freedom > options.max_freedom)
       measured->one_axis = false;
   }
-  const Eigen::Vector3d& centre = sums->centre;
+  const Eigen::Vector3d& centre = sums.centre;
   const double shift =
-      sums->n_along > 0 ? std::clamp(sums->along / sums->n_along - u.dot(centre),
-                                     -options.max_shift_m, options.max_shift_m)
-                        : 0;
+      sums.n_along > 0 ? std::clamp(sums.along / sums.n_along - u.dot(centre),
+                                    -options.max_shift_m, options.max_shift_m)
+                       : 0;
   // A ball joint whose other axes turned enough to fix its centre (the studio's 40 s right hip,
   // 5.3 deg about each: its child's markers' distances spread 2.7 mm about the fitted centre,
   // 8.8 mm about the one 96 mm along the axis) is no joint left free there.
-  if (measured->one_axis && sums->n_centre >= options.min_frames &&
+  if (measured->one_axis && sums.n_centre >= options.min_frames &&
       DistanceSpread(sequence, fa, child_markers, centre + shift * u) >
           options.max_cost_ratio * DistanceSpread(sequence, fa, child_markers, centre))
     measured->one_axis = false;
@@ -261,7 +261,7 @@ void PlaceOneAxisJoints(const LabelledSequence& sequence,
     if (measured.one_axis)
       sums = SumAlongAxis(sequence, fa, fb, joint, u, markers_of_bone[b], distal);
     const double shift =
-        ShiftAlongAxis(sequence, fa, markers_of_bone[b], u, options, &sums, &measured);
+        ShiftAlongAxis(sequence, fa, markers_of_bone[b], u, options, sums, &measured);
     if (measured.one_axis && sums.n_centre >= options.min_frames &&
         sums.n_along >= options.min_frames && sums.u_b.norm() > 0) {
       MoveAlongAxis(fa, fb, u, sums.u_b, shift, sequence.frame_count, &joint);

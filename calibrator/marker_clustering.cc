@@ -646,6 +646,36 @@ std::vector<std::vector<int>> BonesBelow(int bone_count,
   return below;
 }
 
+void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
+                          std::vector<std::vector<int>>* bones) {
+  std::vector<char> moved(stddev.rows(), 0);
+  for (;;) {
+    int best_single = -1, best_bone = -1, best_marker = -1;
+    double best = rigid_std;
+    for (size_t x = 0; x < bones->size(); ++x) {
+      if ((*bones)[x].size() != 1 || moved[(*bones)[x][0]]) continue;
+      const int single = (*bones)[x][0];
+      for (size_t c = 0; c < bones->size(); ++c) {
+        // A bone of three markers keeps its frame: a marker is taken from a bone of two (then
+        // left with one) or of four and more.
+        if (c == x || (*bones)[c].size() < 2 || (*bones)[c].size() == 3) continue;
+        for (int m : (*bones)[c])
+          if (!moved[m] && stddev(single, m) < best) {
+            best = stddev(single, m);
+            best_single = static_cast<int>(x);
+            best_bone = static_cast<int>(c);
+            best_marker = m;
+          }
+      }
+    }
+    if (best_bone < 0) return;
+    auto& from = (*bones)[best_bone];
+    from.erase(std::find(from.begin(), from.end(), best_marker));
+    moved[best_marker] = moved[(*bones)[best_single][0]] = 1;
+    (*bones)[best_single].push_back(best_marker);
+  }
+}
+
 int MergeSoftTissueSplits(const LabelledSequence& sequence, const MarkerClusteringOptions& options,
                           std::vector<std::vector<int>>* bones, MarkerClusteringSummary* summary) {
   MarkerClusteringSummary local;

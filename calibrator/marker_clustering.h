@@ -208,6 +208,19 @@ std::vector<std::vector<int>> BonesBelow(int bone_count,
 double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& markers,
                      int frames);
 
+// A marker on a joint's axis keeps its distances to the markers of both bones, and the
+// clustering may put it on either: a thigh left with one marker (LTHI) because the knee marker
+// went to the shank cannot carry the shank. A bone of one marker therefore takes the marker of
+// another bone that is rigid with it; the move to the parent after the structure is known
+// (MoveJointMarkersToParents) undoes it where the one-marker bone is really a leaf (a hand
+// taking a wrist marker). The moves are made most rigid pair first over all one-marker bones at
+// once (each marker moved at most once), so that the result does not depend on the order of the
+// bones: taken bone by bone, a hand that came first took the wrist marker the upper arm needed
+// more (on 85_12 RFIN-RWRA 6.4 mm std against RUPA-RELB 5.0 mm), and the upper arm then took the
+// shoulder marker of the trunk. A partner is rigid when their distance std is below `rigid_std`.
+void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
+                          std::vector<std::vector<int>>* bones);
+
 // Complete-linkage agglomeration on the distance std `s` (markers × markers, +inf where a pair
 // was never seen together): from one marker per cluster, the two clusters whose worst pair is
 // the smallest merge first. by_k[k] (by_k sized n + 1) receives the clustering into k clusters.

@@ -63,46 +63,6 @@ double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen:
   return std::sqrt(std::max(0.0, s2 / n - m * m));
 }
 
-// A marker on a joint's axis keeps its distances to the markers of both bones, and the
-// clustering may put it on either: a thigh left with one marker (LTHI) because the knee marker
-// went to the shank cannot carry the shank. A bone of one marker therefore takes the marker of
-// another bone that is rigid with it; the move to the parent after the structure is known
-// (MoveJointMarkersToParents) undoes it where the one-marker bone is really a leaf (a hand
-// taking a wrist marker). The moves are made most rigid pair first over all one-marker bones at
-// once (each marker moved at most once), so that the result does not depend on the order of the
-// bones: taken bone by bone, a hand that came first took the wrist marker the upper arm needed
-// more (on 85_12 RFIN-RWRA 6.4 mm std against RUPA-RELB 5.0 mm), and the upper arm then took the
-// shoulder marker of the trunk.
-void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
-                          std::vector<std::vector<int>>* bones) {
-  std::vector<char> moved(stddev.rows(), 0);
-  for (;;) {
-    int best_single = -1, best_bone = -1, best_marker = -1;
-    double best = rigid_std;
-    for (size_t x = 0; x < bones->size(); ++x) {
-      if ((*bones)[x].size() != 1 || moved[(*bones)[x][0]]) continue;
-      const int single = (*bones)[x][0];
-      for (size_t c = 0; c < bones->size(); ++c) {
-        // A bone of three markers keeps its frame: a marker is taken from a bone of two (then
-        // left with one) or of four and more.
-        if (c == x || (*bones)[c].size() < 2 || (*bones)[c].size() == 3) continue;
-        for (int m : (*bones)[c])
-          if (!moved[m] && stddev(single, m) < best) {
-            best = stddev(single, m);
-            best_single = static_cast<int>(x);
-            best_bone = static_cast<int>(c);
-            best_marker = m;
-          }
-      }
-    }
-    if (best_bone < 0) return;
-    auto& from = (*bones)[best_bone];
-    from.erase(std::find(from.begin(), from.end(), best_marker));
-    moved[best_marker] = moved[(*bones)[best_single][0]] = 1;
-    (*bones)[best_single].push_back(best_marker);
-  }
-}
-
 // Soft tissue can make the markers of one bone look less rigid than the clustering's noise
 // level; the bone is then split in two joined by a joint that never turns, or one that a rigid
 // fit of both bones together explains nearly as well (`union_ratio` times the joint's cost; the

@@ -646,33 +646,56 @@ std::vector<std::vector<int>> BonesBelow(int bone_count,
   return below;
 }
 
+namespace {
+
+// A move of AbsorbIntoSingletons: a marker of bone `from` to the lone marker's bone `single`.
+struct LoneMarkerMove {
+  int single = -1, from = -1, marker = -1;
+};
+
+// The most rigid partner (std below `rigid_std`) of any lone marker not yet moved, taken from a
+// bone of two when `from_pairs`, else from a bone of four or more (a bone of three keeps its
+// frame).
+LoneMarkerMove MostRigidPartner(const Eigen::MatrixXd& stddev, double rigid_std,
+                                const std::vector<std::vector<int>>& bones,
+                                const std::vector<char>& moved, bool from_pairs) {
+  LoneMarkerMove move;
+  double best = rigid_std;
+  for (size_t x = 0; x < bones.size(); ++x) {
+    if (bones[x].size() != 1 || moved[bones[x][0]]) continue;
+    const int single = bones[x][0];
+    for (size_t c = 0; c < bones.size(); ++c) {
+      const size_t size = bones[c].size();
+      if (c == x || size < 2 || size == 3 || (size == 2) != from_pairs) continue;
+      for (int m : bones[c])
+        if (!moved[m] && stddev(single, m) < best) {
+          best = stddev(single, m);
+          move = {static_cast<int>(x), static_cast<int>(c), m};
+        }
+    }
+  }
+  return move;
+}
+
+}  // namespace
+
 void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
                           std::vector<std::vector<int>>* bones) {
   std::vector<char> moved(stddev.rows(), 0);
   for (;;) {
-    int best_single = -1, best_bone = -1, best_marker = -1;
-    double best = rigid_std;
-    for (size_t x = 0; x < bones->size(); ++x) {
-      if ((*bones)[x].size() != 1 || moved[(*bones)[x][0]]) continue;
-      const int single = (*bones)[x][0];
-      for (size_t c = 0; c < bones->size(); ++c) {
-        // A bone of three markers keeps its frame: a marker is taken from a bone of two (then
-        // left with one) or of four and more.
-        if (c == x || (*bones)[c].size() < 2 || (*bones)[c].size() == 3) continue;
-        for (int m : (*bones)[c])
-          if (!moved[m] && stddev(single, m) < best) {
-            best = stddev(single, m);
-            best_single = static_cast<int>(x);
-            best_bone = static_cast<int>(c);
-            best_marker = m;
-          }
-      }
-    }
-    if (best_bone < 0) return;
-    auto& from = (*bones)[best_bone];
-    from.erase(std::find(from.begin(), from.end(), best_marker));
-    moved[best_marker] = moved[(*bones)[best_single][0]] = 1;
-    (*bones)[best_single].push_back(best_marker);
+    // A bone of two that gives a marker is left with one, as lone as the bone it gave to: it
+    // gives only when no bone of four or more holds a marker rigid with a lone one. A lone marker
+    // between two joints is rigid with the markers on both joints' axes, and which of them is the
+    // more rigid is chance (the 40 s gym of seed 1: the shank's RSHN, left alone, 2.83 mm std to
+    // the knee's RKNE, 2.92 to the ankle's RANK); taken from a thigh of two, the knee marker left
+    // a lone thigh, and neither the shank nor the foot joined the skeleton.
+    LoneMarkerMove move = MostRigidPartner(stddev, rigid_std, *bones, moved, false);
+    if (move.from < 0) move = MostRigidPartner(stddev, rigid_std, *bones, moved, true);
+    if (move.from < 0) return;
+    auto& from = (*bones)[move.from];
+    from.erase(std::find(from.begin(), from.end(), move.marker));
+    moved[move.marker] = moved[(*bones)[move.single][0]] = 1;
+    (*bones)[move.single].push_back(move.marker);
   }
 }
 

@@ -218,6 +218,8 @@ double RigidUnionFit(const LabelledSequence& sequence, const std::vector<int>& m
 // bones: taken bone by bone, a hand that came first took the wrist marker the upper arm needed
 // more (on 85_12 RFIN-RWRA 6.4 mm std against RUPA-RELB 5.0 mm), and the upper arm then took the
 // shoulder marker of the trunk. A partner is rigid when their distance std is below `rigid_std`.
+// A bone of three keeps its markers (its frame); a bone of two gives one only when no bone of
+// four or more holds a rigid partner: it is left a lone marker itself.
 void AbsorbIntoSingletons(const Eigen::MatrixXd& stddev, double rigid_std,
                           std::vector<std::vector<int>>* bones);
 

@@ -663,8 +663,10 @@ INSTANTIATE_TEST_SUITE_P(
 // towards the foot's markers by the soft tissue turning the foot's frame (errors in the variables).
 // Solved with that frame's noise (frame_noise_joint.h, 2026-12-25), at 90 s: 1.84, 1.91, 1.97,
 // 1.97, 1.55 mm, worst length 0.85, 1.06, 1.19, 0.97, 0.42 % (Seed2's right forearm, Seed3's left
-// shin: its ankle 3.2 mm distal, its knee 1.5 mm proximal). At 40 s Seed1 is refused (the right leg
-// clustered as RKNE with RSHN and RANK with the foot's three: those two bones join nowhere).
+// shin: its ankle 3.2 mm distal, its knee 1.5 mm proximal). At 40 s Seed1 was refused (the right
+// leg clustered as RKNE with RSHN and RANK with the foot's three: those two bones joined nowhere)
+// until a bone of two gave its marker to a lone one only when no larger bone could (2026-12-25:
+// 3.71 mm, worst length 2.19 %, the RightHand; CalibratorStudioFortySeconds below).
 // NoLeftArmSeed5's right hip, swung mostly about one axis (22.8 deg RMS, 5.3 about the next), was
 // moved 96 mm along it by the one-axis rule (34.1 mm) until a move that raises the joint's cost
 // more than 2.5 times (here 3.3) was refused (one_axis_joints.h). From the clouds the pipeline
@@ -724,6 +726,26 @@ TEST_P(CalibratorStudioNinetySeconds, ModelJointCentresWithinThreeMillimetres) {
 
 INSTANTIATE_TEST_SUITE_P(GymNinetySeconds, CalibratorStudioNinetySeconds,
                          ::testing::ValuesIn(LongerStudioCases({90})), LongerCaseName);
+
+// The 40 s gym motion of seed 1, from the truth's trajectories: the clustering leaves the right
+// shank's RSHN a bone of its own, rigid with the knee's RKNE (on a thigh of two, 2.83 mm std) and
+// the ankle's RANK (on the foot, four markers, 2.92 mm): both sit on a joint's axis. It took RKNE
+// and left RTHI alone, and the calibration was refused ("2 of 15 bones join it nowhere": RKNE with
+// RSHN 69.7 mm, RANK with the foot's three 76.3 mm). A bone of two now gives its marker only when
+// no bone of four or more holds one rigid with the lone marker (AbsorbIntoSingletons,
+// marker_clustering_test.cc): the truth's tree with every marker on its bone (2026-12-25: model
+// joint RMS 3.71 mm, per frame 4.94; 2-3 s).
+class CalibratorStudioFortySeconds : public CalibratorStudio {};
+
+TEST_P(CalibratorStudioFortySeconds, KneeAndAnkleMarkersOnTheirBones) {
+  ASSERT_NO_FATAL_FAILURE(CalibrateFromTrajectories());
+  EXPECT_TRUE(accuracy_.same_tree);
+  EXPECT_EQ(accuracy_.wrong_bone_markers, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(GymFortySeconds, CalibratorStudioFortySeconds,
+                         ::testing::Values(StudioCase{"Full41Seed1", 1, "full41", 0, 40}),
+                         LongerCaseName);
 
 // Not met (2026-12-15): the tree and every marker's bone are right (was: refused, "1 of 10
 // bones join it nowhere"; before the partner merge 3 of 10), joint RMS 6.94 mm instead of 5:

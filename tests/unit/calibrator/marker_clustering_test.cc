@@ -257,6 +257,81 @@ TEST(CalibratorClusteringStillLeg, TruthBonesStayAsTheyAre) {
   EXPECT_EQ(bones, wrong);
 }
 
+// The distance stds (mm) of the studio's right leg on the 40 s gym motion of seed 1 (the truth's
+// trajectories), as the clustering left it: the thigh's RTHI with the knee's RKNE, the shank's
+// RSHN alone, the ankle's RANK with the foot's three. RKNE and RANK sit on their joints' axes and
+// keep their distances to the markers on both sides (RKNE 2.80 to RTHI, 2.83 to RSHN; RANK 2.92 to
+// RSHN, 2.60-3.34 to the foot's). The lone RSHN took the more rigid RKNE and left RTHI alone: the
+// shank and the foot then joined the skeleton nowhere. The ankle's marker, from the foot of four,
+// gives the truth's bones; the thigh of two keeps its knee marker.
+struct JointAxisLeg {
+  enum { kP0, kP1, kP2, kP3, kThigh, kKnee, kShin, kAnkle, kHeel, kToe, kMt5, kCount };
+  Eigen::MatrixXd stddev = Eigen::MatrixXd::Zero(kCount, kCount);
+  // The take's rigid level: 1.6 times its pair noise (2.80 mm).
+  double rigid_std = 0.00449;
+  JointAxisLeg() {
+    for (int a = kP0; a <= kP3; ++a)
+      for (int b = a + 1; b <= kP3; ++b) Set(a, b, 2.7 + 0.1 * (a + b));
+    const double from_pelvis[] = {18.3, 24.1, 53.9, 71.4, 88.8, 63.3, 62.4};
+    for (int a = kP0; a <= kP3; ++a)
+      for (int b = kThigh; b < kCount; ++b) Set(a, b, from_pelvis[b - kThigh] + 2 * a);
+    const double thigh[] = {2.80, 41.71, 54.98, 67.63, 48.37, 51.13};
+    const double knee[] = {2.83, 2.82, 12.42, 17.88, 13.64};
+    const double shin[] = {2.92, 10.15, 16.07, 12.79};
+    const double ankle[] = {3.34, 2.60, 3.33};
+    for (int b = kKnee; b < kCount; ++b) Set(kThigh, b, thigh[b - kKnee]);
+    for (int b = kShin; b < kCount; ++b) Set(kKnee, b, knee[b - kShin]);
+    for (int b = kAnkle; b < kCount; ++b) Set(kShin, b, shin[b - kAnkle]);
+    for (int b = kHeel; b < kCount; ++b) Set(kAnkle, b, ankle[b - kHeel]);
+    Set(kHeel, kToe, 2.99);
+    Set(kHeel, kMt5, 3.04);
+    Set(kToe, kMt5, 3.21);
+  }
+  void Set(int a, int b, double mm) { stddev(a, b) = stddev(b, a) = mm / 1000; }
+};
+
+std::vector<std::vector<int>> Sorted(std::vector<std::vector<int>> bones) {
+  for (auto& bone : bones) std::sort(bone.begin(), bone.end());
+  std::sort(bones.begin(), bones.end());
+  return bones;
+}
+
+TEST(CalibratorClusteringLoneMarkers, ShankTakesTheAnkleMarkerNotTheThighsKneeMarker) {
+  using L = JointAxisLeg;
+  const JointAxisLeg leg;
+  std::vector<std::vector<int>> bones = {{L::kP0, L::kP1, L::kP2, L::kP3},
+                                         {L::kThigh, L::kKnee},
+                                         {L::kShin},
+                                         {L::kAnkle, L::kHeel, L::kToe, L::kMt5}};
+  AbsorbIntoSingletons(leg.stddev, leg.rigid_std, &bones);
+  EXPECT_EQ(Sorted(bones), Sorted({{L::kP0, L::kP1, L::kP2, L::kP3},
+                                   {L::kThigh, L::kKnee},
+                                   {L::kShin, L::kAnkle},
+                                   {L::kHeel, L::kToe, L::kMt5}}));
+}
+
+// A lone marker whose only rigid partner is on a bone of two still takes it, and the partner left
+// alone takes its own (the 90 s take's left leg: LTHI alone, LKNE with LSHN, LANK with the foot).
+TEST(CalibratorClusteringLoneMarkers, ABoneOfTwoGivesWhenNoLargerBoneCan) {
+  using L = JointAxisLeg;
+  const JointAxisLeg leg;
+  std::vector<std::vector<int>> bones = {{L::kP0, L::kP1, L::kP2, L::kP3},
+                                         {L::kThigh},
+                                         {L::kKnee, L::kShin},
+                                         {L::kAnkle, L::kHeel, L::kToe, L::kMt5}};
+  AbsorbIntoSingletons(leg.stddev, leg.rigid_std, &bones);
+  EXPECT_EQ(Sorted(bones), Sorted({{L::kP0, L::kP1, L::kP2, L::kP3},
+                                   {L::kThigh, L::kKnee},
+                                   {L::kShin, L::kAnkle},
+                                   {L::kHeel, L::kToe, L::kMt5}}));
+  // A bone of three keeps its frame: the ankle's marker stays with the heel and the toe.
+  std::vector<std::vector<int>> three = {
+      {L::kP0, L::kP1, L::kP2, L::kP3}, {L::kShin}, {L::kAnkle, L::kHeel, L::kToe}};
+  const std::vector<std::vector<int>> before = three;
+  AbsorbIntoSingletons(leg.stddev, leg.rigid_std, &three);
+  EXPECT_EQ(three, before);
+}
+
 // A pelvis (0) with a chest (1) and a head (4) above it and a thigh (2) and shank (3) below.
 TEST(CalibratorClusteringBonesBelow, ChildrenAndTheirsInATree) {
   const std::vector<std::vector<int>> below = BonesBelow(5, {{0, 1}, {0, 2}, {2, 3}, {1, 4}});

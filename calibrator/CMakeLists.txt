@@ -19,7 +19,7 @@ add_library(mocap_calibrator STATIC
   local_joint_frames.cc
   one_axis_joints.cc
   marker_spread.cc
-  c3d_input.cc
+  marker_file_input.cc
   calibration_report.cc)
 target_link_libraries(mocap_calibrator PUBLIC mocap_model mocap_formats mocap_base Eigen3::Eigen
   nlohmann_json::nlohmann_json

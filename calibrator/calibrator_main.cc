@@ -1,6 +1,7 @@
 // mocap-calibrator: offline calibration tools.
 //   mocap-calibrator skeleton IN.c3d [IN2.c3d ...] -o OUT.skeleton.json [--report R.json]
 //                    [--name NAME] [--choose K]
+//     (an input named *.trc is read as TRC)
 //   mocap-calibrator skeleton --live ENDPOINT [--seconds S] -o OUT.skeleton.json ...
 //     (records the gym motion from the `markers` topic instead of files)
 // (`rig`, the camera calibration from a wand recording, is a further subcommand.)
@@ -11,7 +12,7 @@
 #include <fstream>
 #include <iostream>
 
-#include "calibrator/c3d_input.h"
+#include "calibrator/marker_file_input.h"
 #include "calibrator/calibration_report.h"
 #include "calibrator/live_input.h"
 #include "calibrator/skeleton_calibrator.h"
@@ -80,7 +81,8 @@ int RunSkeleton(const SkeletonArgs& args) {
   for (const auto& input : args.inputs) {
     Result<PointCloudSequence> clouds = ReadPointClouds(input);
     if (!clouds.ok()) {
-      std::cerr << "mocap-calibrator: " << input << ": " << clouds.status().message() << "\n";
+      // The readers' messages name the file already.
+      std::cerr << "mocap-calibrator: " << clouds.status().message() << "\n";
       return 1;
     }
     sources.push_back(input);
@@ -151,8 +153,9 @@ int main(int argc, char** argv) {
   SkeletonArgs skeleton;
   CLI::App* sk = app.add_subcommand(
       "skeleton", "calibrate a skeleton from gym-motion recordings (labels in the input ignored)");
-  CLI::Option* inputs = sk->add_option("inputs", skeleton.inputs, "C3D recordings of the gym motion")
-                           ->check(CLI::ExistingFile);
+  CLI::Option* inputs =
+      sk->add_option("inputs", skeleton.inputs, "C3D or TRC (.trc) recordings of the gym motion")
+          ->check(CLI::ExistingFile);
   CLI::Option* live =
       sk->add_option("--live", skeleton.live,
                      "record the gym motion from this `markers` publisher (e.g. tcp://127.0.0.1:6300)");
@@ -161,7 +164,7 @@ int main(int argc, char** argv) {
   // Files, the live topic, or both (the live take is sequence 0).
   sk->callback([inputs, live] {
     if (inputs->count() == 0 && live->count() == 0)
-      throw CLI::ValidationError("skeleton", "give C3D files or --live ENDPOINT");
+      throw CLI::ValidationError("skeleton", "give C3D or TRC files or --live ENDPOINT");
   });
   sk->add_option("-o,--output", skeleton.output, "the skeleton file to write (*.skeleton.json)")
       ->required();

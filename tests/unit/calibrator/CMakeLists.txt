@@ -40,3 +40,6 @@ mocap_add_test(NAME calibrator_hinge_placement_test SOURCES hinge_placement_test
 
 mocap_add_test(NAME calibrator_frame_noise_joint_test SOURCES frame_noise_joint_test.cc
   LIBS mocap_calibrator)
+
+mocap_add_test(NAME calibrator_marker_file_input_test SOURCES marker_file_input_test.cc
+  LIBS mocap_calibrator mocap_formats)

@@ -17,7 +17,7 @@
 #include <sstream>
 #include <tuple>
 
-#include "calibrator/c3d_input.h"
+#include "calibrator/marker_file_input.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "calibrator/track_pieces.h"
 #include "deploy/demo/calibration_trial.h"

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "calibrator/bone_motion.h"
-#include "calibrator/c3d_input.h"
+#include "calibrator/marker_file_input.h"
 #include "calibrator/joint_estimation.h"
 #include "calibrator/calibration_report.h"
 #include "calibrator/skeleton_calibrator.h"

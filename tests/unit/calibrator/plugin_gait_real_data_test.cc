@@ -15,7 +15,7 @@
 #include <random>
 #include <set>
 
-#include "calibrator/c3d_input.h"
+#include "calibrator/marker_file_input.h"
 #include "calibrator/skeleton_calibrator.h"
 #include "services/formats/c3d.h"
 #include "tests/unit/calibrator/real_recordings.h"

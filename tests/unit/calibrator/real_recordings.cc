@@ -11,7 +11,7 @@
 #include <optional>
 #include <random>
 
-#include "calibrator/c3d_input.h"
+#include "calibrator/marker_file_input.h"
 #include "services/formats/c3d.h"
 
 namespace mocap::calibrator {

@@ -69,6 +69,25 @@ bool IsSwap(const std::vector<Fragment>& fragments, int f, int g0, int g1,
   return agree == 0 && broken >= o.min_join_support && 2 * broken > compared;
 }
 
+// Whether fragment `fr`'s coasting gap [g0, g1] cannot be one marker's motion: the point after it
+// is far from where the speed before the gap leads, and the point before it far from where the
+// speed after the gap leads back. A limb's acceleration changes a step by at most `swap_jump_m`
+// a frame (the jump test above), so over the k + 1 steps across a gap of k frames a marker
+// leaves the straight line by at most half that times (k + 1)^2; another marker that reappeared
+// near the prediction (a foot's marker taking over its neighbour's track while the whole foot,
+// every rigid partner, is hidden) misses on both sides. Needs two seen frames on either side.
+bool BreaksItsMotion(const Fragment& fr, int g0, int g1, const MarkerLabellingOptions& o) {
+  if (g0 - 2 < fr.start || g1 + 2 > fr.end()) return false;
+  auto at = [&](int frame) -> const Eigen::Vector3d& { return fr.positions[frame - fr.start]; };
+  const Eigen::Vector3d &b0 = at(g0 - 2), &b1 = at(g0 - 1), &a0 = at(g1 + 1), &a1 = at(g1 + 2);
+  if (!IsPresent(b0) || !IsPresent(b1) || !IsPresent(a0) || !IsPresent(a1)) return false;
+  const double steps = g1 - g0 + 2;
+  const double bound = 0.5 * o.swap_jump_m * steps * steps;
+  const double forward = (a0 - (b1 + steps * (b1 - b0))).norm();
+  const double backward = (b1 - (a0 - steps * (a1 - a0))).norm();
+  return forward > bound && backward > bound;
+}
+
 }  // namespace
 
 int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
@@ -104,7 +123,8 @@ int CutAtSwaps(std::vector<Fragment>* fragments, int frame_count,
       }
       int g1 = f;
       while (!IsPresent(fr.positions[g1 + 1 - fr.start])) ++g1;
-      if (IsSwap(all, i, f, g1, at_frame, o, &sides, &touched)) cut_at[i].push_back(g1 + 1);
+      if (BreaksItsMotion(fr, f, g1, o) || IsSwap(all, i, f, g1, at_frame, o, &sides, &touched))
+        cut_at[i].push_back(g1 + 1);
       f = g1;
     }
     cuts += static_cast<int>(cut_at[i].size());

@@ -111,6 +111,39 @@ TEST(CalibratorSwapCutting, CutsWhereAFragmentJumpsToAnotherMarkerWithoutAGap) {
     EXPECT_EQ(fragments[i].positions.size(), i < 4 ? size_t{kFrames} : size_t{kSwap});
 }
 
+// A foot's marker A swinging at 40 mm a frame is hidden for one frame together with every
+// marker of its bone; its track coasts and takes up the foot's marker B, which reappears 25 mm
+// from A's prediction moving another way. No rigid partner is in view to show the swap, but
+// the fragment's own motion does: the point after the gap is far from where A's speed leads,
+// and the point before it far from where B's speed leads back. It is cut there. A marker
+// going round a 0.3 m circle at 5 m/s (the acceleration of a fast swing, 5.8 mm a frame
+// squared) through gaps of 1 and 3 frames is one marker and stays whole.
+TEST(CalibratorSwapCutting, CutsWhereAFragmentsOwnMotionBreaksAcrossAGap) {
+  constexpr int kFrames = 200, kGap = 101;
+  Fragment swapped{0, {}};
+  for (int f = 0; f < kFrames; ++f) {
+    const Eigen::Vector3d a(0.04 * f, 0, 0.5);
+    const Eigen::Vector3d b = Eigen::Vector3d(0.04 * (kGap + 1), 0.025, 0.5) +
+                              (f - kGap - 1) * Eigen::Vector3d(0.03, -0.02, 0);
+    swapped.positions.push_back(f < kGap ? a : f == kGap ? MissingPoint() : b);
+  }
+  std::vector<Fragment> fragments = {swapped};
+  EXPECT_EQ(CutAtSwaps(&fragments, kFrames, {}), 1);
+  ASSERT_EQ(fragments.size(), 2u);
+  EXPECT_EQ(fragments[0].end(), kGap - 1);
+  EXPECT_EQ(fragments[1].start, kGap + 1);
+  for (const int gap : {1, 3}) {
+    Fragment turning{0, {}};
+    const double omega = 5.0 / 0.3 / 120.0;  // rad a frame
+    for (int f = 0; f < kFrames; ++f) {
+      const Eigen::Vector3d p(0.3 * std::cos(omega * f), 0.3 * std::sin(omega * f), 1.0);
+      turning.positions.push_back(f >= 100 && f < 100 + gap ? MissingPoint() : p);
+    }
+    std::vector<Fragment> one = {turning};
+    EXPECT_EQ(CutAtSwaps(&one, kFrames, {}), 0) << "gap " << gap;
+  }
+}
+
 // The body of the exact-data joining tests at frame f: turning slowly about the vertical while
 // it walks forward.
 Eigen::Isometry3d TurningBody(int f) {

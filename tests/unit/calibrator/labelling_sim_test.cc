@@ -682,8 +682,9 @@ TEST(MarkerLabellingFragmentCap, GrowsWithTheTakeWithinABound) {
 // Every fragment is considered (at 60 s the Full41 bodies keep 1654-1670, above the 1500 once
 // kept whatever the take's length). Not met (2026-12-25, tracks for markers, purity, 20 -> 60 s):
 // Full41Seed1 45 -> 46 for 41, 1.00000 -> 0.98383; NoLeftArmSeed5 35 -> 38 for 35, 1.00000 ->
-// 0.98641; NoRightLegSeed6 36 -> 36 for 34, 0.99592 -> 0.98373: mirror pairs swapped (the head
-// band's left and right markers, the shoulders, the wrist pair), see BENCHMARKS.md. Traced
+// 0.98641; NoRightLegSeed6 34 -> 36 for 34, 1.00000 -> 0.98373 (at 20 s 36 tracks, 0.99592,
+// until a gap across which a fragment's own motion breaks was cut): mirror pairs swapped (the
+// head band's left and right markers, the shoulders, the wrist pair), see BENCHMARKS.md. Traced
 // against the truth (2026-12-25): every first wrong join is a rigidity join by one to three
 // partners on other bones that held still (an elbow, feet, shins, the pelvis, 0.5-1.7 m from the
 // marker, 14-90 shared frames), whose distances barely change with a sideways step of the

@@ -592,11 +592,11 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
 }
 
 // Not met: the whole pipeline from shuffled clouds (measured again 2026-12-25, after the ankles
-// and wrists were solved with their frame's noise): the truth's tree for Full41Seed1, Seed3,
-// NoLeftArmSeed5 and NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on the wrong bone
-// Full41Seed1 0, Seed2 4, Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 3; model joint RMS 8.5, 9.6,
-// 5.4, 4.8, 16.5 mm (8.7, 10.3, 5.4, 4.9, 16.9 before); worst length 3.8, 2.5, 2.6, 2.2, 2.9 %
-// (3.8, 5.4, 2.5, 2.2, 3.2). Seed3 was refused ("3
+// and wrists were solved with their frame's noise and the swap cutting cut a gap across which a
+// fragment's own motion breaks): the truth's tree for Full41Seed1, Seed3, NoLeftArmSeed5 and
+// NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on the wrong bone Full41Seed1 0, Seed2 4,
+// Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 0; model joint RMS 8.5, 9.6, 5.4, 4.8, 6.3 mm; worst
+// length 3.8, 2.5, 2.6, 2.2, 2.6 %. Seed3 was refused ("3
 // of 15 bones join it nowhere"): over frames 675-718 the left arm's tracks held the right arm's
 // markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1 lacked
 // the LeftHand until the labelling joined LFIN's wrist-turn piece into its track's gap. Seed2:
@@ -605,10 +605,10 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
 // labelling loses the leg for 0.6-1.2 s at each end of it and RMT5's samples there are in no
 // track), and over the frames they do hold even the truth's distances are rigid (RMT5 to RBWT
 // 2.6 mm std); in the pelvis's frame RMT5's residual is 3.5 times the pelvis markers', which the
-// calibration warns about. Seed6: LHEE on the Hips (its exercise is one short piece, moved there
-// by MoveJointMarkersToParents), LKNE and LTOE on the LeftLowerLeg. Seed5: every marker right,
-// the joints and lengths off as from the trajectories
-// (DISABLED_JointCentresAndLengthsFromTrajectories).
+// calibration warns about. Seed6 had LHEE on the Hips, LKNE and LTOE on the LeftLowerLeg (16.5
+// mm) until the swap cutting cut the fragment that followed LTOE through the hidden foot and took
+// up LMT5 (swap_cutting.h). Seed5: every marker right, the joints and lengths off as from the
+// trajectories (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   ExpectTheTruthFromClouds();
 }

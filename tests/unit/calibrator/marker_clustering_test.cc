@@ -296,6 +296,15 @@ std::vector<std::vector<int>> Sorted(std::vector<std::vector<int>> bones) {
   return bones;
 }
 
+// The leg's bones as the studio's body has them: knee marker on the thigh, ankle's on the shank.
+std::vector<std::vector<int>> TruthBones() {
+  using L = JointAxisLeg;
+  return {{L::kP0, L::kP1, L::kP2, L::kP3},
+          {L::kThigh, L::kKnee},
+          {L::kShin, L::kAnkle},
+          {L::kHeel, L::kToe, L::kMt5}};
+}
+
 TEST(CalibratorClusteringLoneMarkers, ShankTakesTheAnkleMarkerNotTheThighsKneeMarker) {
   using L = JointAxisLeg;
   const JointAxisLeg leg;
@@ -304,10 +313,7 @@ TEST(CalibratorClusteringLoneMarkers, ShankTakesTheAnkleMarkerNotTheThighsKneeMa
                                          {L::kShin},
                                          {L::kAnkle, L::kHeel, L::kToe, L::kMt5}};
   AbsorbIntoSingletons(leg.stddev, leg.rigid_std, &bones);
-  EXPECT_EQ(Sorted(bones), Sorted({{L::kP0, L::kP1, L::kP2, L::kP3},
-                                   {L::kThigh, L::kKnee},
-                                   {L::kShin, L::kAnkle},
-                                   {L::kHeel, L::kToe, L::kMt5}}));
+  EXPECT_EQ(Sorted(bones), Sorted(TruthBones()));
 }
 
 // A lone marker whose only rigid partner is on a bone of two still takes it, and the partner left
@@ -320,10 +326,7 @@ TEST(CalibratorClusteringLoneMarkers, ABoneOfTwoGivesWhenNoLargerBoneCan) {
                                          {L::kKnee, L::kShin},
                                          {L::kAnkle, L::kHeel, L::kToe, L::kMt5}};
   AbsorbIntoSingletons(leg.stddev, leg.rigid_std, &bones);
-  EXPECT_EQ(Sorted(bones), Sorted({{L::kP0, L::kP1, L::kP2, L::kP3},
-                                   {L::kThigh, L::kKnee},
-                                   {L::kShin, L::kAnkle},
-                                   {L::kHeel, L::kToe, L::kMt5}}));
+  EXPECT_EQ(Sorted(bones), Sorted(TruthBones()));
   // A bone of three keeps its frame: the ankle's marker stays with the heel and the toe.
   std::vector<std::vector<int>> three = {
       {L::kP0, L::kP1, L::kP2, L::kP3}, {L::kShin}, {L::kAnkle, L::kHeel, L::kToe}};

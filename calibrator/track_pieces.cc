@@ -229,14 +229,22 @@ double UniqueMisfit(const DistanceVariation& v, double rigid_std, double radius_
 }
 
 // The tracks' frames seen and, for every ordered pair, whether they share (almost) no frame
-// and follow each other: apart[a * n + b] is 1 when a comes first, 2 when b does, 0 when they
-// are seen together or (when `ordered`) interleave; without `ordered` tracks that interleave are
-// 1 too (a marker in three pieces, the labelling having joined the first and the last).
+// and follow each other: apart[a * n + b] is 1 when a comes first, 2 when b does, 3 when b lies
+// inside a gap of a (a unseen, within the shared frames allowed, over b's whole span: a limb's
+// own exercise lost by the labelling and taken up again, its frames a piece of their own), 4
+// when a lies inside a gap of b, 0 when they are seen together or (when `ordered`) interleave
+// otherwise; without `ordered` tracks that interleave are 1 (a marker in three pieces, the
+// labelling having joined the first and the last).
 struct TrackSpans {
   int n = 0;
   std::vector<int> seen, first, last;  // first and last: -1 for a track never seen
   std::vector<char> apart;
 };
+// Frames of track m seen in [from, to], from its running count `seen_before` (frames seen
+// before each frame, frame_count + 1 entries).
+int SeenWithin(const std::vector<int>& seen_before, int from, int to) {
+  return seen_before[to + 1] - seen_before[from];
+}
 TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
                    const LabelledSequence& sequence, bool ordered) {
   TrackSpans out;
@@ -253,6 +261,10 @@ TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
         if (first[m] < 0) first[m] = f;
         last[m] = f;
       }
+  std::vector<std::vector<int>> seen_before(n, std::vector<int>(sequence.frame_count + 1, 0));
+  for (int m = 0; m < n; ++m)
+    for (int f = 0; f < sequence.frame_count; ++f)
+      seen_before[m][f + 1] = seen_before[m][f] + sequence.present(m, f);
   out.apart.assign(static_cast<size_t>(n) * n, 0);
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b) {
@@ -262,6 +274,8 @@ TrackSpans SpansOf(const DistanceVariation& v, const TrackPieceOptions& options,
       if (last[a] <= first[b] + shared) out.apart[a * n + b] = 1;
       else if (last[b] <= first[a] + shared) out.apart[a * n + b] = 2;
       else if (!ordered) out.apart[a * n + b] = 1;
+      else if (SeenWithin(seen_before[a], first[b], last[b]) <= shared) out.apart[a * n + b] = 3;
+      else if (SeenWithin(seen_before[b], first[a], last[a]) <= shared) out.apart[a * n + b] = 4;
     }
   return out;
 }

@@ -99,7 +99,9 @@ int MergeTrackPiecesAcrossBones(const TrackPieceOptions& options, LabelledSequen
 // pieces are told by the shape of the bone instead: tracks a and b are one marker when a triangle
 // of a and two of its rigid partners is congruent with one of b and two of its rigid partners (mean
 // distances within three standard deviations of their difference), every corresponding pair being
-// two tracks (almost) never seen together that follow each other in the same order, and no other
+// two tracks (almost) never seen together that follow each other in the same order (or, all of
+// them, the one inside a gap of the other: a limb's own exercise lost by the labelling and taken
+// up again, its frames pieces of their own), and no other
 // correspondence of the triangle fitting nearly as well; a track with two such matches that are not
 // pieces of one marker themselves is left alone. Pieces with a partner in view on both sides are
 // MergeTrackPiecesAcrossBones's. The other foot of a body has the same shape but is seen with the

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <numeric>
 
 #include "calibrator/bone_motion.h"
@@ -325,10 +326,32 @@ int DropSamplesOffTheirJoint(const LabelledSequence& seq,
   return 0;
 }
 
+// Standard deviation of the distance between tracks a and b over the frames where `while` is
+// seen too; 0 when they share fewer than two.
+double DistanceStdWhileSeen(const LabelledSequence& seq, int a, int b, int while_seen) {
+  double s = 0, s2 = 0;
+  int n = 0;
+  for (int f = 0; f < seq.frame_count; ++f)
+    if (seq.present(a, f) && seq.present(b, f) && seq.present(while_seen, f)) {
+      const double d = (seq.positions[a][f] - seq.positions[b][f]).norm();
+      s += d;
+      s2 += d * d;
+      ++n;
+    }
+  if (n < 2) return 0;
+  const double m = s / n;
+  return std::sqrt(std::max(0.0, s2 / n - m * m));
+}
+
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it
-// sits on the joint's axis), as long as the child keeps a marker. Returns whether any moved.
-bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
-                               const GrownStructure& grown,
+// sits on the joint's axis), as long as the child keeps a marker. Being rigid with both is
+// evidence of the axis only when the joint turned while the marker was seen: a track that holds
+// none of the frames in which its limb moved (a foot marker lost through the leg's own exercise)
+// is rigid with every bone of the limb, and moved to the shank it keeps the foot's frames out of
+// every fit of the shank and its joints. So some other marker of the child must move against
+// the parent's (distance std over the marker's frames above the rigid level).
+bool MoveJointMarkersToParents(const LabelledSequence& seq, const Eigen::MatrixXd& stddev,
+                               double rigid_std, const GrownStructure& grown,
                                std::vector<std::vector<int>>* markers_of_bone) {
   auto rigid_with = [&](int m, const std::vector<int>& bone) {
     int partners = 0;
@@ -339,18 +362,73 @@ bool MoveJointMarkersToParents(const Eigen::MatrixXd& stddev, double rigid_std,
     }
     return partners > 0;
   };
+  auto turned_while_seen = [&](int m, const std::vector<int>& parent,
+                               const std::vector<int>& child) {
+    for (int x : child)
+      for (int p : parent)
+        if (x != m && DistanceStdWhileSeen(seq, x, p, m) > rigid_std) return true;
+    return false;
+  };
   bool moved = false;
   for (const auto& j : grown.joints) {
     auto& parent = (*markers_of_bone)[j.bone_a];
     auto& child = (*markers_of_bone)[j.bone_b];
     for (size_t k = 0; k < child.size() && child.size() > 1; ++k) {
       const int m = child[k];
-      if (!rigid_with(m, parent) || !rigid_with(m, child)) continue;
+      if (!rigid_with(m, parent) || !rigid_with(m, child) ||
+          !turned_while_seen(m, parent, child))
+        continue;
       parent.push_back(m);
       child.erase(child.begin() + k);
       --k;
       moved = true;
     }
+  }
+  return moved;
+}
+
+// A track that holds none of the frames in which its limb moved (a foot marker lost through the
+// leg's own exercise) keeps its distances to every bone of the limb and to the pelvis alike, and
+// the clustering may put it on any of them; on a bone of four or more its bone's frame tells
+// (TracksOffTheirFrame: the pelvis's frame swings it by centimetres). Among the other bones that
+// it is rigid with (every marker within `rigid_std`), the distances hold no evidence, but marker
+// sets put the markers of one bone near each other (a foot's within a foot's length, a metre from
+// the pelvis's): it goes to the bone with the marker nearest to it (mean distance), when that is
+// nearer than every marker of its own bone. Returns the tracks moved.
+int MoveTracksOffTheirFrameToNearest(const LabelledSequence& seq, const DistanceVariation& v,
+                                     const MarkerClusteringOptions& options, double rigid_std,
+                                     std::vector<std::vector<int>>* clustered) {
+  std::vector<double> ratio;
+  int moved = 0;
+  for (int t : TracksOffTheirFrame(seq, options, *clustered, &ratio)) {
+    auto nearest_of = [&](const std::vector<int>& bone, bool all_rigid) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int m : bone) {
+        if (m == t) continue;
+        if (all_rigid && !(v.stddev(t, m) <= rigid_std))
+          return std::numeric_limits<double>::infinity();
+        nearest = std::min(nearest, v.mean(t, m));
+      }
+      return nearest;
+    };
+    int from = -1, best = -1;
+    for (size_t b = 0; b < clustered->size(); ++b)
+      if (std::count((*clustered)[b].begin(), (*clustered)[b].end(), t)) from = b;
+    if (from < 0) continue;
+    double nearest = nearest_of((*clustered)[from], false);
+    for (size_t b = 0; b < clustered->size(); ++b) {
+      if (static_cast<int>(b) == from || (*clustered)[b].empty()) continue;
+      const double d = nearest_of((*clustered)[b], true);
+      if (d < nearest) {
+        nearest = d;
+        best = b;
+      }
+    }
+    if (best < 0) continue;
+    auto& own = (*clustered)[from];
+    own.erase(std::find(own.begin(), own.end(), t));
+    (*clustered)[best].push_back(t);
+    ++moved;
   }
   return moved;
 }
@@ -837,6 +915,9 @@ void TrajectoryCalibration::LeaveOutRareTracks() {
 void TrajectoryCalibration::GiveLoneMarkersAFrame() {
   rigid_std = std::max(options.clustering.noise_floor_m,
                        options.clustering.noise_ratio * sum.clustering.noise_std_m);
+  // A track off its bone's frame, rigid with other bones too, goes to the nearest of them before
+  // a lone marker takes it for a frame (the studio's seed-2 RMT5 from the pelvis to the thigh).
+  MoveTracksOffTheirFrameToNearest(seq, variation, options.clustering, rigid_std, &clustered);
   // A partner whose distance varies no more than the markers of one bone move on it (the
   // recording's one-bone residual) is rigid enough to give a single marker a frame.
   AbsorbIntoSingletons(variation.stddev, std::max(rigid_std, sum.clustering.one_bone_fit_m),
@@ -860,7 +941,7 @@ void TrajectoryCalibration::GrowTree() {
                          options.still_joint_union_ratio, options.clustering.union_fit_frames,
                          &clustered))
       continue;
-    if (!MoveJointMarkersToParents(variation.stddev, rigid_std, grown, &clustered)) break;
+    if (!MoveJointMarkersToParents(seq, variation.stddev, rigid_std, grown, &clustered)) break;
   }
 }
 

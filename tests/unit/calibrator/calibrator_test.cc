@@ -594,21 +594,25 @@ TEST_P(CalibratorStudio, DISABLED_JointCentresAndLengthsFromTrajectories) {
 // Not met: the whole pipeline from shuffled clouds (measured again 2026-12-25, after the ankles
 // and wrists were solved with their frame's noise and the swap cutting cut a gap across which a
 // fragment's own motion breaks): the truth's tree for Full41Seed1, Seed3, NoLeftArmSeed5 and
-// NoRightLegSeed6 (Seed2 lacks the RightFoot); markers on the wrong bone Full41Seed1 0, Seed2 4,
-// Seed3 0, NoLeftArmSeed5 0, NoRightLegSeed6 0; model joint RMS 8.5, 9.6, 5.4, 4.8, 6.3 mm; worst
-// length 3.8, 2.5, 2.6, 2.2, 2.6 %. Seed3 was refused ("3
+// NoRightLegSeed6 and, since the right leg's pieces inside its markers' gaps are joined, Seed2;
+// markers on the wrong bone Full41Seed1 0, Seed2 1 (4 before), Seed3 0, NoLeftArmSeed5 0,
+// NoRightLegSeed6 0; model joint RMS 8.5, 14.5 (9.6 before, without a RightFoot joint: its
+// ankle is now 38 mm off), 5.4, 4.8, 6.3 mm; worst length 3.8, 7.9 (2.5), 2.6, 2.2, 2.6 %.
+// Seed3 was refused ("3
 // of 15 bones join it nowhere"): over frames 675-718 the left arm's tracks held the right arm's
 // markers (LELB's track 44 RELB samples), which DropSamplesOffTheirJoint leaves out. Seed1 lacked
-// the LeftHand until the labelling joined LFIN's wrist-turn piece into its track's gap. Seed2:
+// the LeftHand until the labelling joined LFIN's wrist-turn piece into its track's gap. Seed2 had
 // RightFoot RMT5 on the Hips, RHEE, RTOE on the RightLowerLeg (foot and shank one bone), RFRM on
 // the RightHand. The foot's tracks hold none of the frames of the right leg's own exercise (the
 // labelling loses the leg for 0.6-1.2 s at each end of it and RMT5's samples there are in no
 // track), and over the frames they do hold even the truth's distances are rigid (RMT5 to RBWT
 // 2.6 mm std); in the pelvis's frame RMT5's residual is 3.5 times the pelvis markers', which the
-// calibration warns about. Seed6 had LHEE on the Hips, LKNE and LTOE on the LeftLowerLeg (16.5
-// mm) until the swap cutting cut the fragment that followed LTOE through the hidden foot and took
-// up LMT5 (swap_cutting.h). Seed5: every marker right, the joints and lengths off as from the
-// trajectories (DISABLED_JointCentresAndLengthsFromTrajectories).
+// calibration warns about; now (Seed2RightLegFromItsPieces below) the foot comes apart from the
+// shank and RMT5 goes to it, RFRM stays on the RightHand. Seed6 had LHEE on the Hips, LKNE and
+// LTOE on the LeftLowerLeg (16.5 mm) until the swap cutting cut the fragment that followed LTOE
+// through the hidden foot and took up LMT5 (swap_cutting.h). Seed5: every marker right, the
+// joints and lengths off as from the trajectories
+// (DISABLED_JointCentresAndLengthsFromTrajectories).
 TEST_P(CalibratorStudio, DISABLED_RecoversTruthSkeletonFromClouds) {
   ExpectTheTruthFromClouds();
 }
@@ -626,6 +630,25 @@ TEST(CalibratorStudioClouds, Seed3ReturnsASkeletonOrAClearError) {
   } else {
     EXPECT_NE(c.status().message().find("bone"), std::string::npos) << c.status().message();
   }
+}
+
+// Full41Seed2's clouds: the labelling loses the right leg through its own exercise (frames
+// ~1615-1787) and leaves its markers' frames there as pieces inside their tracks' gaps, and
+// RMT5's track holds none of them. With the pieces joined (MergePiecesByShape), RMT5 taken off
+// the pelvis whose frame it does not follow to the nearest bone it is rigid with (the foot), and
+// kept there (it was never seen while the ankle turned, so its rigidity with the shank is no
+// evidence of the ankle's axis), the body gets the truth's tree (2026-12-25; before: the foot
+// fused with its shank, RMT5 on the Hips, 4 markers on a wrong bone). RFRM stays on the
+// RightHand; the RightFoot's ankle is 38 mm off (RMT5 has no frame of the phase, so the foot's
+// three-marker frame holds none of the frames in which the ankle turned).
+TEST(CalibratorStudioClouds, Seed2RightLegFromItsPieces) {
+  Result<GymSequence> gym = testing::MakeStudioGym(StudioOptions(testing::kGymStudioCases[1]));
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  Result<SkeletonCalibration> c = CalibrateSkeleton(gym->clouds, {});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const Accuracy a = Measure(gym.value(), c.value());
+  EXPECT_TRUE(a.same_tree);
+  EXPECT_LE(a.wrong_bone_markers, 1);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -988,6 +1011,38 @@ TEST(CalibratorSplitTracks, SymmetricBoneHiddenWholeIsJoinedByItsTurn) {
     EXPECT_EQ(seq.marker_count(), markers);
     EXPECT_EQ(WrongPoints(h, seq), 0);
   }
+}
+
+// A limb's own exercise lost by the labelling and taken up again: its markers' tracks are seen
+// before and after, and the frames in which it moved are pieces of their own, inside their
+// markers' gaps (the studio's seed-2 right leg). The pieces' triangle is congruent with the
+// tracks' (MergePiecesByShape), and each piece joins its own marker: the shape merge once took
+// only pieces that follow each other, and these were dropped for too little coverage, with
+// every frame in which the joint turned.
+TEST(CalibratorSplitTracks, PiecesInsideTheirMarkersGapAreJoinedByShape) {
+  const std::vector<Eigen::Vector3d> child = {
+      {0.03, 0.0, 0.08}, {-0.02, 0.05, 0.15}, {0.0, -0.04, 0.22}};
+  const int from = 500, to = 700;
+  HiddenBone h = HideBoneWhole(child, 0, 0);
+  const int markers = static_cast<int>(h.truth.size());
+  h.tracks.positions = h.truth;
+  h.truth_of.clear();
+  for (int m = 0; m < markers; ++m) h.truth_of.push_back(m);
+  for (int m = markers - 1; m >= markers - static_cast<int>(child.size()); --m) {
+    std::vector<Eigen::Vector3d> piece(h.tracks.frame_count, MissingPoint());
+    for (int f = from; f < to; ++f) {
+      piece[f] = h.truth[m][f];
+      h.tracks.positions[m][f] = MissingPoint();
+    }
+    h.tracks.positions.push_back(std::move(piece));
+    h.truth_of.push_back(m);
+  }
+  LabelledSequence seq = h.tracks;
+  ASSERT_EQ(seq.marker_count(), markers + static_cast<int>(child.size()));
+  EXPECT_EQ(MergePiecesByShape(ComputeDistanceVariation(seq, 30), 0.002, {}, &seq),
+            static_cast<int>(child.size()));
+  EXPECT_EQ(seq.marker_count(), markers);
+  EXPECT_EQ(WrongPoints(h, seq), 0);
 }
 
 // The labelling bridging the gap itself took the same tie (each marker's track goes on with the

@@ -974,9 +974,11 @@ void TrajectoryCalibration::AttachBonesLeftOut() {
 
 void TrajectoryCalibration::WarnTracksOffTheirFrame() {
   // The distances cannot tell a track far down a limb whose joints barely turned from the bone at
-  // its root (a foot marker on the pelvis); the bone's frame can. Left where the clustering put
-  // it (taking it out, or into the frame it follows, made the studio's gym worse: that frame is
-  // a foot fused with its shank), but named, with the bone below whose frame it follows.
+  // its root (a foot marker on the pelvis); the bone's frame can. One still off its frame here
+  // (MoveTracksOffTheirFrameToNearest found no nearer bone it is rigid with) is left where the
+  // clustering put it (taking it out, or into the frame it follows, made the studio's gym worse:
+  // that frame was a foot fused with its shank), but named, with the bone below whose frame it
+  // follows.
   std::vector<std::pair<int, int>> edges;
   for (const auto& j : grown.joints) edges.push_back({j.bone_a, j.bone_b});
   for (const OffFrameTrack& p : JudgeTracksOffTheirFrame(

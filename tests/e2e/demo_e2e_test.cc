@@ -2,13 +2,16 @@
 // calibrated from their gym motion on the spot and tracked live on the bus. The run must end well and its last line must be
 // DESIGN.md's JSON summary with sane values: every frame through every stage, no drops, latencies,
 // scores in range. Accuracy thresholds are the tracker's and calibrator's tests, not this one.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "services/runtime/bus.h"
 #include "tests/util/child_process.h"
 #include "tests/util/test_paths.h"
 
@@ -17,13 +20,35 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// A loopback port with nothing on it now; the demo takes it, +1, +50 and +51.
+// Whether a TCP listener could bind 127.0.0.1:port now (SO_REUSEADDR, as ZeroMQ's listeners).
+bool Bindable(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return false;
+  const int on = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &on, sizeof on);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const bool ok = ::bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// A base port for the demo, which takes it, +1, +50 and +51, all free now. Not one the kernel
+// hands out: an ephemeral port (32768 and up) sits next to those it gives the next socket, such
+// as the other demo test's run beside this one under `ctest -j`, whose studio once took this
+// run's tracker port. Below that range, in slots of 100 started from the process id, two runs
+// side by side take slots of their own.
 int FreePort() {
-  runtime::PublishSocket::Options options;
-  auto probe = runtime::PublishSocket::Bind(options);
-  if (!probe.ok()) return 23000;
-  const std::string e = probe.value()->endpoints().front();
-  return std::stoi(e.substr(e.rfind(':') + 1));
+  constexpr int kFirst = 20000, kSlots = 120;
+  const int start = static_cast<int>(::getpid() % kSlots);
+  for (int i = 0; i < kSlots; ++i) {
+    const int base = kFirst + 100 * ((start + i) % kSlots);
+    if (Bindable(base) && Bindable(base + 1) && Bindable(base + 50) && Bindable(base + 51))
+      return base;
+  }
+  return kFirst;
 }
 
 std::string LastLine(const std::string& text) {

@@ -10,6 +10,7 @@
 
 #include "calibrator/bone_motion.h"
 #include "calibrator/marker_spread.h"
+#include "calibrator/pair_stats.h"
 #include "calibrator/track_pieces.h"
 
 namespace mocap::calibrator {
@@ -50,18 +51,10 @@ bool Nearest(const std::vector<Eigen::Vector3d>& t, int frame, Eigen::Vector3d* 
 
 // Joint-to-joint distance std over the frames where both joints are known.
 double LengthStd(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
-  double s = 0, s2 = 0;
-  int n = 0;
+  PairStats length;
   for (size_t f = 0; f < a.size(); ++f)
-    if (IsPresent(a[f]) && IsPresent(b[f])) {
-      const double d = (a[f] - b[f]).norm();
-      s += d;
-      s2 += d * d;
-      ++n;
-    }
-  if (n < 2) return 0;
-  const double m = s / n;
-  return std::sqrt(std::max(0.0, s2 / n - m * m));
+    if (IsPresent(a[f]) && IsPresent(b[f])) length.Add((a[f] - b[f]).norm());
+  return length.n < 2 ? 0 : length.stddev();
 }
 
 // Soft tissue can make the markers of one bone look less rigid than the clustering's noise
@@ -329,18 +322,11 @@ int DropSamplesOffTheirJoint(const LabelledSequence& seq,
 // Standard deviation of the distance between tracks a and b over the frames where `while` is
 // seen too; 0 when they share fewer than two.
 double DistanceStdWhileSeen(const LabelledSequence& seq, int a, int b, int while_seen) {
-  double s = 0, s2 = 0;
-  int n = 0;
+  PairStats distance;
   for (int f = 0; f < seq.frame_count; ++f)
-    if (seq.present(a, f) && seq.present(b, f) && seq.present(while_seen, f)) {
-      const double d = (seq.positions[a][f] - seq.positions[b][f]).norm();
-      s += d;
-      s2 += d * d;
-      ++n;
-    }
-  if (n < 2) return 0;
-  const double m = s / n;
-  return std::sqrt(std::max(0.0, s2 / n - m * m));
+    if (seq.present(a, f) && seq.present(b, f) && seq.present(while_seen, f))
+      distance.Add((seq.positions[a][f] - seq.positions[b][f]).norm());
+  return distance.n < 2 ? 0 : distance.stddev();
 }
 
 // Moves a marker of a child bone to its parent when it is rigid with every marker of both (it

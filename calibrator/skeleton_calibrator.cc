@@ -380,13 +380,11 @@ bool MoveJointMarkersToParents(const LabelledSequence& seq, const Eigen::MatrixX
 // it is rigid with (every marker within `rigid_std`), the distances hold no evidence, but marker
 // sets put the markers of one bone near each other (a foot's within a foot's length, a metre from
 // the pelvis's): it goes to the bone with the marker nearest to it (mean distance), when that is
-// nearer than every marker of its own bone. Returns the tracks moved.
-int MoveTracksOffTheirFrameToNearest(const LabelledSequence& seq, const DistanceVariation& v,
-                                     const MarkerClusteringOptions& options, double rigid_std,
-                                     std::vector<std::vector<int>>* clustered) {
-  std::vector<double> ratio;
-  int moved = 0;
-  for (int t : TracksOffTheirFrame(seq, options, *clustered, &ratio)) {
+// nearer than every marker of its own bone.
+void MoveTracksOffTheirFrameToNearest(const LabelledSequence& seq, const DistanceVariation& v,
+                                      const MarkerClusteringOptions& options, double rigid_std,
+                                      std::vector<std::vector<int>>* clustered) {
+  for (int t : TracksOffTheirFrame(seq, options, *clustered, nullptr)) {
     auto nearest_of = [&](const std::vector<int>& bone, bool all_rigid) {
       double nearest = std::numeric_limits<double>::infinity();
       for (int m : bone) {
@@ -414,9 +412,7 @@ int MoveTracksOffTheirFrameToNearest(const LabelledSequence& seq, const Distance
     auto& own = (*clustered)[from];
     own.erase(std::find(own.begin(), own.end(), t));
     (*clustered)[best].push_back(t);
-    ++moved;
   }
-  return moved;
 }
 
 // A track seen in a handful of frames (a ghost the labelling kept, a marker seen once) has no
